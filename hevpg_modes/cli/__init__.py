@@ -1,0 +1,61 @@
+"""Command-line interface ``hevpg``.
+
+Each sub-command lives in its own module of this package and exposes
+``register(subparsers)``, which adds its parser and sets ``func`` (a callable
+taking the parsed namespace and returning an exit code).  Tables go to
+stdout, ``--json`` prints only JSON on stdout, progress and logs go to stderr.
+Errors raised on purpose (:class:`hevpg_modes.errors.HevpgError`) become one
+line on stderr and exit code 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from ..errors import HevpgError
+
+# Sub-command modules, in the order they appear in ``hevpg --help``.
+SUBCOMMAND_MODULES = ["modes", "enumerate", "cycles", "maps", "dp", "compare", "simulate"]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Build the ``hevpg`` argument parser with every available sub-command."""
+    parser = argparse.ArgumentParser(
+        prog="hevpg",
+        description="Planetary-gear hybrid powertrains: modes, enumeration, "
+        "minimum-fuel control and forward simulation.",
+    )
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name in SUBCOMMAND_MODULES:
+        try:
+            module = importlib.import_module(f"{__name__}.{name}_cmd")
+        except ModuleNotFoundError as exc:
+            # A sub-command whose module is not written yet is simply absent.
+            if exc.name == f"{__name__}.{name}_cmd":
+                continue
+            raise
+        module.register(subparsers)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``hevpg`` console script."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help(sys.stderr)
+        return 2
+    try:
+        return int(args.func(args) or 0)
+    except HevpgError as exc:
+        print(f"hevpg {args.command}: error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return 2
+    except (FileNotFoundError, KeyboardInterrupt) as exc:
+        print(f"hevpg {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""Component models: engine, motor-generators, battery, vehicle road load."""

@@ -1,0 +1,30 @@
+"""Locate the data files shipped with the package (presets, cycles, components)."""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+
+
+def data_path(*parts: str) -> Path:
+    """Return the path of a bundled data file or folder.
+
+    Parameters
+    ----------
+    *parts : str
+        Path components below ``data/``, e.g. ``("topologies", "1PG-1.yaml")``.
+
+    Returns
+    -------
+    pathlib.Path
+        The file inside the installed package (``hevpg_modes.data``), or in the
+        source tree's top-level ``data/`` when the package runs from a checkout
+        that was not installed.
+    """
+    try:
+        root = Path(str(resources.files("hevpg_modes.data")))
+    except ModuleNotFoundError:
+        # Running from a source checkout without installation: data/ sits
+        # beside the package folder.
+        root = Path(__file__).resolve().parent.parent / "data"
+    return root.joinpath(*parts)

@@ -1,0 +1,25 @@
+"""Exception classes of hevpg_modes.
+
+Each subclasses the built-in exception a caller would expect, so that
+``except ValueError`` keeps working (habit borrowed from python-control).
+"""
+
+
+class HevpgError(Exception):
+    """Base class of every error raised on purpose by hevpg_modes."""
+
+
+class TopologyError(HevpgError, ValueError):
+    """A topology description is invalid (unknown node, duplicate name, bad ratio...)."""
+
+
+class CycleError(HevpgError, ValueError):
+    """A drive cycle is invalid (missing column, NaN, negative speed, bad time base...)."""
+
+
+class ComponentError(HevpgError, ValueError):
+    """A component parameter file or model input is invalid."""
+
+
+class InfeasibleCycleError(HevpgError, RuntimeError):
+    """The powertrain cannot follow the drive cycle at all (no admissible control)."""

@@ -1,0 +1,1 @@
+"""Plots written to files (matplotlib, Agg backend); one module per subject."""
