@@ -1,0 +1,98 @@
+"""``hevpg modes``: classify every clutch state of a topology."""
+
+from __future__ import annotations
+
+import argparse
+
+import sympy as sp
+
+from ..classify import classify_topology
+from ..dynamics import a_star_static, kinematics, parse_state, state_dynamics
+from ..topology import load_topology, preset_names
+from .common import print_json
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "modes",
+        help="classify every clutch state of a topology into the 14 mode types",
+        description="Classify every subset of a topology's clutches (dof, status, mode type, controls).",
+    )
+    p.add_argument("topology", nargs="?", help="preset name (see --list) or a YAML/JSON file")
+    p.add_argument("--list", action="store_true", help="list the bundled presets")
+    p.add_argument("--json", action="store_true", help="print JSON on stdout")
+    p.add_argument("--symbolic", action="store_true", help="print A and A* of one state (see --state)")
+    p.add_argument("--state", default="", help="clutch state for --symbolic, e.g. CL1+CL3 (default: none engaged)")
+    p.add_argument(
+        "--symbols",
+        action="store_true",
+        help="with --symbolic: ratios k_<gear> and inertias I_<component> as symbols (slow for 3 PGs)",
+    )
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.list:
+        names = preset_names()
+        if args.json:
+            print_json({"presets": names})
+        else:
+            for name in names:
+                print(name)
+        return 0
+    if not args.topology:
+        raise SystemExit("hevpg modes: error: give a TOPOLOGY (preset name or file), or --list")
+    topology = load_topology(args.topology)
+    if args.symbolic:
+        return _print_symbolic(topology, args)
+    classes = classify_topology(topology)
+    if args.json:
+        print_json(classes.to_dict())
+        return 0
+    frame = classes.to_frame()
+    frame["controls"] = [
+        "; ".join(x for x in (f"speed: {s}" if s else "", f"torque: {t}" if t else "") if x) or "-"
+        for s, t in zip(frame["free_speeds"], frame["free_torques"])
+    ]
+    frame["type"] = frame["mode_type"].map(lambda v: "" if v != v or v is None else str(int(v)))
+    frame["engine off"] = frame["engine_off_type"].map(lambda v: "" if v != v or v is None else str(int(v)))
+    frame["mode_name"] = frame["mode_name"].fillna("")
+    shown = frame[["clutches", "dof", "status", "type", "mode_name", "engine off", "controls", "reason"]]
+    print(f"Topology {topology.name}: {len(frame)} clutch states, "
+          f"{(frame['status'] == 'useful').sum()} useful")
+    print(shown.rename(columns={"mode_name": "mode type"}).to_string(index=False))
+    print("\n'engine off': mode type of the same clutch state driven with the engine unfuelled "
+          "(zero torque, held at rest where the kinematics allow).")
+    return 0
+
+
+def _print_symbolic(topology, args) -> int:
+    state = parse_state(topology, args.state)
+    dyn = state_dynamics(topology, state, symbolic=args.symbols)
+    label = "+".join(state) or "none"
+    groups = ["+".join(g) for g in dyn.transition.groups]
+    static = a_star_static(kinematics(topology, state))
+    if args.json:
+        print_json(
+            {
+                "topology": topology.name,
+                "state": list(state),
+                "rows": groups + [f"F_{g.name}" for g in topology.gears if g.name not in dyn.dropped_constraints],
+                "A": [[str(v) for v in row] for row in dyn.A.tolist()],
+                "A_star": [[str(v) for v in row] for row in dyn.A_star.tolist()],
+                "A_star_static": [[str(v) for v in row] for row in static.tolist()],
+            }
+        )
+        return 0
+    print(f"Topology {topology.name}, clutch state {label}")
+    print("Rows of A (node groups, then internal forces):", groups,
+          [f"F_{g.name}" for g in topology.gears if g.name not in dyn.dropped_constraints])
+    if dyn.dropped_constraints:
+        print("Dependent Willis constraints dropped:", list(dyn.dropped_constraints))
+    print("\nA = M A_o M^T =")
+    sp.pprint(dyn.A, use_unicode=False, wrap_line=False)
+    print("\nA* (rows/cols: output, engine, mg1, mg2; epsilon = inertia of component-free nodes) =")
+    sp.pprint(dyn.A_star, use_unicode=False, wrap_line=False)
+    print("\nA* in the static limit epsilon -> 0 =")
+    sp.pprint(static, use_unicode=False, wrap_line=False)
+    return 0
