@@ -1,0 +1,177 @@
+"""Mode classification against known layouts, power balance, exact vs float agreement."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import sympy as sp
+from hypothesis import HealthCheck, given, settings
+
+from hevpg_modes.classify import (
+    INFEASIBLE,
+    REDUNDANT,
+    USEFUL,
+    all_states,
+    classify_state,
+    classify_topology,
+)
+from hevpg_modes.topology import make_topology
+
+from strategies import topology_and_state
+
+PRIUS = make_topology(
+    {
+        "name": "prius-like",
+        "gears": [{"name": "PG1", "ring_to_sun": 2.6}],
+        "components": {"engine": "PG1.C", "mg1": "PG1.S", "mg2": "PG1.R", "output": "PG1.R"},
+        "clutches": {"B1": ["PG1.C", "ground"]},
+    }
+)
+
+# Output on C2 (linked to R1), a brakeable ring R2 and a ring-to-sun clutch R2-S1.
+TWO_PG = make_topology(
+    {
+        "name": "2pg-output-carrier",
+        "gears": [{"name": "PG1", "ring_to_sun": 2.6}, {"name": "PG2", "ring_to_sun": 2.63}],
+        "components": {"engine": "PG1.C", "mg1": "PG1.S", "mg2": "PG2.S", "output": "PG2.C"},
+        "links": [["PG1.R", "PG2.C"]],
+        "clutches": {"B_R2": ["PG2.R", "ground"], "C_R2S1": ["PG2.R", "PG1.S"]},
+    }
+)
+
+
+def test_prius_no_clutch_is_input_split():
+    s = classify_state(PRIUS, [])
+    assert (s.status, s.mode_type, s.mode_name, s.dof) == (USEFUL, 3, "input split", 2)
+    assert s.controls.free_speeds == ("engine",) and s.controls.free_torques == ("engine",)
+    # engine off in the same clutch state: MG1 cannot react, so it is 1EV
+    assert s.engine_off_type == 4
+
+
+def test_prius_carrier_braked_is_2ev():
+    s = classify_state(PRIUS, ["B1"])
+    assert (s.status, s.mode_type, s.dof) == (USEFUL, 1, 1)
+    assert s.locked["engine"] and s.coupled["mg1"] and s.coupled["mg2"]
+    assert s.controls.free_speeds == () and s.controls.free_torques == ("mg1",)
+
+
+@pytest.mark.parametrize(
+    "state,expected",
+    [
+        (("B_R2",), 3),  # MG2 through a fixed reduction on the output: input split
+        (("C_R2S1",), 5),  # both gears couple: compound split
+        (("B_R2", "C_R2S1"), 2),  # S1 held: engine and MG2 in fixed gear, MG1 locked
+    ],
+    ids=["brake R2: input split", "R2-S1 clutch: compound split", "both: fixed gear"],
+)
+def test_two_pg_output_carrier_layout(state, expected):
+    s = classify_state(TWO_PG, state)
+    assert s.status == USEFUL
+    assert s.mode_type == expected
+
+
+def test_two_pg_free_ring_leaves_mg2_idle():
+    s = classify_state(TWO_PG, [])
+    # R2 free: PG2 carries no torque, MG2 spins idle; engine + MG1 drive with 2 dof
+    assert not s.coupled["mg2"] and not s.locked["mg2"]
+    assert s.mode_type == 7 and s.dof == 2
+
+
+def test_one_subset_per_state_and_sorted_clutches():
+    classes = classify_topology(TWO_PG)
+    assert len(classes.states) == 2 ** len(TWO_PG.clutches)
+    assert [s.clutches for s in classes.states] == all_states(TWO_PG)
+    for s in classes.states:
+        assert list(s.clutches) == sorted(s.clutches)
+
+
+def test_vehicle_locked_is_infeasible():
+    t = make_topology(
+        {
+            "name": "lock",
+            "gears": [{"name": "PG1", "ring_to_sun": 2}],
+            "components": {"engine": "PG1.C", "mg1": "PG1.S", "mg2": "PG1.R", "output": "PG1.R"},
+            "clutches": {"B1": ["PG1.C", "ground"], "B2": ["PG1.S", "ground"]},
+        }
+    )
+    s = classify_state(t, ["B1", "B2"])
+    assert s.status == INFEASIBLE and "vehicle locked" in s.reason
+
+
+def test_redundant_state_detected():
+    # Locking PG1 up twice (S-C and S-R) is the same as once.
+    t = make_topology(
+        {
+            "name": "lockups",
+            "gears": [{"name": "PG1", "ring_to_sun": 2}],
+            "components": {"engine": "PG1.C", "mg1": "PG1.S", "mg2": "PG1.R", "output": "PG1.R"},
+            "clutches": {"L1": ["PG1.S", "PG1.C"], "L2": ["PG1.S", "PG1.R"]},
+        }
+    )
+    classes = classify_topology(t)
+    assert classes.state(["L1"]).status == USEFUL
+    assert classes.state(["L1"]).mode_type == 9  # engine + both MGs rigidly together
+    both = classes.state(["L1", "L2"])
+    assert both.status == REDUNDANT and "L1" in both.reason
+
+
+def _power_check(rel, rng):
+    n_u = 1 + len(rel.free_speeds)
+    n_v = 1 + len(rel.free_torques)
+    for _ in range(5):
+        u = rng.normal(size=n_u) * 100
+        v = rng.normal(size=n_v) * 50
+        w = rel.speed_matrix @ u
+        T = rel.torque_matrix @ v
+        w = np.where(np.isnan(w), 0.0, w)  # idle components carry no torque
+        actuators = float(np.dot(T[1:], w[1:]))
+        assert actuators == pytest.approx(T[0] * w[0], rel=1e-9, abs=1e-6)
+        assert T[0] == pytest.approx(v[0])
+        assert w[0] == pytest.approx(u[0])
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(topology_and_state(max_gears=3))
+def test_power_balance_of_every_useful_state(case):
+    """Σ T·ω = 0 (actuators in, output out) for torques satisfying the equilibrium, random speeds."""
+    topology, state = case
+    s = classify_state(topology, state)
+    rng = np.random.default_rng(0)
+    for rel in (s.controls, s.engine_off_controls):
+        if rel is not None:
+            _power_check(rel, rng)
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(topology_and_state(max_gears=3))
+def test_exact_and_float_relations_agree(case):
+    topology, state = case
+    s = classify_state(topology, state)
+    for rel in (s.controls, s.engine_off_controls):
+        if rel is None:
+            continue
+        for exact, fast in ((rel.speed_matrix_exact, rel.speed_matrix), (rel.torque_matrix_exact, rel.torque_matrix)):
+            for (i, j), value in np.ndenumerate(fast):
+                if np.isnan(value):
+                    assert exact[i, j] is sp.nan
+                else:
+                    assert value == pytest.approx(float(exact[i, j]), rel=1e-12, abs=1e-12)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(topology_and_state(max_gears=3))
+def test_control_count_matches_dof_and_active_set(case):
+    """free speeds = dof - 1; free torques = active - dof - 1 (MODE_TYPES control freedom)."""
+    topology, state = case
+    s = classify_state(topology, state)
+    if s.status != USEFUL:
+        return
+    n_active = sum(s.active.values())
+    assert len(s.controls.free_speeds) == s.dof - 1
+    assert len(s.controls.free_torques) == n_active - s.dof - 1
+
+
+def test_graph_rule_agrees_with_static_limit_on_prius_states():
+    # carrier braked: engine locked, both MGs coupled through the gear reacting on ground
+    s = classify_state(PRIUS, ["B1"])
+    assert s.coupled == {"output": True, "engine": False, "mg1": True, "mg2": True}
