@@ -44,9 +44,6 @@ NODE_ROLES = ("S", "R", "C")
 
 #: Thesis inertias [kg m^2] (Table 3.1 / Appendix A).
 DEFAULT_INERTIAS_KG_M2 = {"engine": sp.Rational(1, 2), "mg1": sp.Rational(1, 5), "mg2": sp.Rational(1, 5)}
-#: Vehicle inertia reflected to the output shaft [kg m^2]: m r^2 / FD^2 with
-#: the thesis vehicle (1450 kg, 0.33 m tyre, final drive 3.95).
-DEFAULT_OUTPUT_INERTIA_KG_M2 = sp.nsimplify(1450 * sp.Rational(33, 100) ** 2 / sp.Rational(395, 100) ** 2)
 
 
 def to_rational(value: Any, what: str) -> sp.Rational:

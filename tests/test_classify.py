@@ -175,3 +175,67 @@ def test_graph_rule_agrees_with_static_limit_on_prius_states():
     # carrier braked: engine locked, both MGs coupled through the gear reacting on ground
     s = classify_state(PRIUS, ["B1"])
     assert s.coupled == {"output": True, "engine": False, "mg1": True, "mg2": True}
+
+
+def _graph_coupling(topology, state, locked):
+    """MODE_TYPES.md's graph cross-check of 'coupled' (independent of A*)."""
+    parent = {n: n for n in topology.nodes}
+    parent["ground"] = "ground"
+
+    def find(x):
+        while parent[x] != x:
+            x = parent[x]
+        return x
+
+    def union(a, b):
+        ra, rb = find(a), find(b)
+        if ra != rb:
+            if ra == "ground":
+                ra, rb = rb, ra
+            parent[ra] = rb
+
+    for a, b in list(topology.links) + [topology.clutches[c] for c in state]:
+        union(a, b)
+    changed = True
+    while changed:  # a gear with two nodes joined turns as one piece
+        changed = False
+        for g in topology.gears:
+            roots = {find(n) for n in g.nodes}
+            if len(roots) < 3 and len(roots) > 1:
+                for n in g.nodes[1:]:
+                    union(g.nodes[0], n)
+                changed = True
+    comp_groups = {find(n) for n in topology.components.values()}
+    carrying = [g for g in topology.gears if len({find(n) for n in g.nodes}) == 3]
+    changed = True
+    while changed:
+        changed = False
+        for g in list(carrying):
+            others = {find(n) for h in carrying if h is not g for n in h.nodes}
+            ok = all(find(n) in comp_groups or find(n) == "ground" or find(n) in others for n in g.nodes)
+            if not ok:
+                carrying.remove(g)
+                changed = True
+    start = find(topology.components["output"])
+    reached, frontier = {start}, [start]
+    while frontier:
+        grp = frontier.pop()
+        for g in carrying:
+            groups = {find(n) for n in g.nodes}
+            if grp in groups:
+                for other in groups - {"ground"} - reached:
+                    reached.add(other)
+                    frontier.append(other)
+    return {c: (not locked[c]) and find(topology.components[c]) in reached for c in ("engine", "mg1", "mg2")}
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(topology_and_state(max_gears=3))
+def test_coupling_agrees_with_graph_rule(case):
+    """The static-limit A* coupling equals MODE_TYPES.md's torque-carrying-gear graph rule."""
+    topology, state = case
+    s = classify_state(topology, state)
+    if s.locked["output"]:
+        return
+    graph = _graph_coupling(topology, state, s.locked)
+    assert {c: s.coupled[c] for c in ("engine", "mg1", "mg2")} == graph
