@@ -1,0 +1,236 @@
+"""Powertrain parameter files: one YAML file describes the whole vehicle.
+
+The bundled ``data/components/thesis_vehicle.yaml`` holds every default, with
+units in the key names (``mass_kg``, ``max_power_w``, ...).  To change the
+vehicle, copy it, edit it and pass its path::
+
+    from hevpg_modes.components.params import load_powertrain
+    powertrain = load_powertrain("my_vehicle.yaml")
+
+A file loaded this way replaces the whole vehicle; it is not merged with the
+bundled one.  Within a section, a key left out takes the model's documented
+default (the class defaults, which are the thesis values).  Unknown keys,
+unknown models and bad values raise :class:`~hevpg_modes.errors.ComponentError`
+naming the key, e.g. ``engine.max_power_kw: unknown key``.
+
+File layout::
+
+    initial_soc: 0.80
+    vehicle: {mass_kg: 1450, ...}                       # Vehicle fields
+    engine:  {model: willans | thesis_quintic | map, ...}
+    mg1:     {model: loss_model | map, ...}
+    mg2:     {model: loss_model | map, ...}
+    battery: {model: energy_counting | internal_resistance, ...}
+
+Map models take ``map_file`` (and, for the engine, an optional
+``max_torque_file``): paths relative to the YAML file, or names of files
+bundled in ``data/components/``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import numbers
+from dataclasses import dataclass
+from pathlib import Path
+
+import yaml
+
+from ..data_files import data_path
+from ..errors import ComponentError
+from .battery import Battery, EnergyCountingBattery, InternalResistanceBattery
+from .engine import Engine, MapEngine, ThesisQuinticEngine, WillansEngine
+from .motor import LossModelMotor, MapMotor, MotorGenerator, thesis_mg1, thesis_mg2
+from .vehicle import Vehicle
+
+__all__ = ["Powertrain", "load_powertrain", "default_vehicle_file", "SECTIONS"]
+
+#: Top-level keys of a vehicle file.
+SECTIONS = ("initial_soc", "vehicle", "engine", "mg1", "mg2", "battery")
+
+_ENGINE_MODELS = {"willans": WillansEngine, "thesis_quintic": ThesisQuinticEngine, "map": MapEngine}
+_MOTOR_MODELS = {"loss_model": LossModelMotor, "map": MapMotor}
+_BATTERY_MODELS = {"energy_counting": EnergyCountingBattery, "internal_resistance": InternalResistanceBattery}
+
+# Fields filled from files or by the loader, not written in YAML.
+_NOT_IN_YAML = {"speed_grid_rad_s", "torque_grid_nm", "fuel_rate_grid_g_s", "max_torque_speed_rad_s",
+                "max_torque_curve_nm", "map_values", "map_kind", "name"}
+# Fields that accept a list of numbers.
+_LIST_FIELDS = {"max_torque_polynomial", "open_circuit_voltage_v", "resistance_ohm", "soc_points"}
+# Fields that accept null.
+_NULLABLE_FIELDS = {"max_power_w", "min_speed_rad_s", "road_load_a_n", "road_load_b_n_s_m",
+                    "road_load_c_n_s2_m2", "soc_points", "max_speed_rad_s"}
+_FILE_KEYS = {"map": ("map_file", "max_torque_file")}
+
+
+def default_vehicle_file() -> Path:
+    """Path of the bundled ``thesis_vehicle.yaml``."""
+    return data_path("components", "thesis_vehicle.yaml")
+
+
+@dataclass(frozen=True)
+class Powertrain:
+    """Every component of one vehicle, as loaded from a vehicle file.
+
+    Attributes
+    ----------
+    engine : Engine
+    mg1, mg2 : MotorGenerator
+    battery : Battery
+    vehicle : Vehicle
+    initial_soc : float [-]
+        SoC at the start of a cycle (thesis: 0.80).
+    source : str
+        The file it was loaded from.
+    """
+
+    engine: Engine
+    mg1: MotorGenerator
+    mg2: MotorGenerator
+    battery: Battery
+    vehicle: Vehicle
+    initial_soc: float = 0.80
+    source: str = ""
+
+    def __post_init__(self):
+        if not self.battery.soc_min <= self.initial_soc <= self.battery.soc_max:
+            raise ComponentError(
+                f"initial_soc ({self.initial_soc!r}) must lie in the battery's SoC window "
+                f"[{self.battery.soc_min}, {self.battery.soc_max}]"
+            )
+
+
+def _init_fields(cls) -> dict[str, dataclasses.Field]:
+    return {f.name: f for f in dataclasses.fields(cls) if f.init and f.name not in _NOT_IN_YAML}
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
+
+
+def _check_value(section: str, key: str, value):
+    """Type-check one YAML value; return it converted for the dataclass."""
+    where = f"{section}.{key}"
+    if value is None:
+        if key in _NULLABLE_FIELDS:
+            return None
+        raise ComponentError(f"{where}: a value is required (got null)")
+    if isinstance(value, list):
+        if key not in _LIST_FIELDS:
+            raise ComponentError(f"{where}: expected a number, got a list")
+        if not value or not all(_is_number(v) for v in value):
+            raise ComponentError(f"{where}: expected a list of numbers, got {value!r}")
+        return tuple(float(v) for v in value)
+    if not _is_number(value):
+        raise ComponentError(f"{where}: expected a number, got {value!r}")
+    if key == "max_torque_polynomial":
+        raise ComponentError(f"{where}: expected a list of coefficients, got {value!r}")
+    return float(value)
+
+
+def _resolve_file(section: str, key: str, value, folder: Path) -> Path:
+    if not isinstance(value, str) or not value:
+        raise ComponentError(f"{section}.{key}: expected a file name, got {value!r}")
+    candidates = [folder / value, data_path("components", value)]
+    for candidate in candidates:
+        if Path(candidate).exists():
+            return Path(candidate)
+    raise ComponentError(
+        f"{section}.{key}: file {value!r} not found (looked in {folder} and the bundled data/components)"
+    )
+
+
+def _build(section: str, block, models: dict, default_model: str | None, folder: Path, **fixed):
+    """Build one component from its YAML block (``default_model=None``: no ``model`` key)."""
+    if block is None:
+        block = {}
+    if not isinstance(block, dict):
+        raise ComponentError(f"{section}: expected a mapping of keys to values, got {type(block).__name__}")
+    block = dict(block)
+    model = block.pop("model", default_model) if default_model is not None else next(iter(models))
+    if model not in models:
+        raise ComponentError(f"{section}.model: unknown model {model!r}; valid models: {', '.join(models)}")
+    cls = models[model]
+    fields = _init_fields(cls)
+    file_keys = _FILE_KEYS.get(model, ())
+    for key in block:
+        if key not in fields and key not in file_keys:
+            valid = sorted(set(fields) | set(file_keys))
+            raise ComponentError(
+                f"{section}.{key}: unknown key for model {model!r}; valid keys: {', '.join(valid)}"
+            )
+    kwargs = {key: _check_value(section, key, value) for key, value in block.items() if key not in file_keys}
+    kwargs.update(fixed)
+    if model == "map":
+        if "map_file" not in block:
+            raise ComponentError(f"{section}.map_file: required for model 'map'")
+        map_file = _resolve_file(section, "map_file", block["map_file"], folder)
+        if cls is MapEngine:
+            torque_file = block.get("max_torque_file")
+            torque_path = _resolve_file(section, "max_torque_file", torque_file, folder) if torque_file else None
+            return MapEngine.from_csv(map_file, torque_path, **kwargs)
+        return MapMotor.from_csv(map_file, **kwargs)
+    if cls is LossModelMotor:
+        # Unspecified loss constants take that machine's thesis calibration.
+        factory = thesis_mg1 if section == "mg1" else thesis_mg2
+        return factory(**kwargs)
+    return cls(**kwargs)
+
+
+def load_powertrain(path=None) -> Powertrain:
+    """Load a vehicle file into a :class:`Powertrain`.
+
+    Parameters
+    ----------
+    path : path-like, optional
+        A YAML vehicle file.  Default: the bundled ``thesis_vehicle.yaml``.
+        A bare name such as ``"thesis_vehicle"`` selects a file bundled in
+        ``data/components/``.
+
+    Returns
+    -------
+    Powertrain
+
+    Raises
+    ------
+    ComponentError
+        Unreadable YAML, missing sections, unknown keys or models, bad
+        values (each message names the key, e.g. ``vehicle.mass_kg``).
+    FileNotFoundError
+        If ``path`` does not exist.
+    """
+    if path is None:
+        path = default_vehicle_file()
+    path = Path(path)
+    if not path.exists() and not path.suffix:
+        bundled = data_path("components", f"{path.name}.yaml")
+        if bundled.exists():
+            path = bundled
+    if not path.exists():
+        raise FileNotFoundError(f"vehicle file not found: {path}")
+    try:
+        document = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise ComponentError(f"vehicle file {path}: not valid YAML: {exc}") from None
+    if not isinstance(document, dict):
+        raise ComponentError(f"vehicle file {path}: expected a mapping with keys {', '.join(SECTIONS)}")
+    unknown = [k for k in document if k not in SECTIONS]
+    if unknown:
+        raise ComponentError(f"{unknown[0]}: unknown section in {path}; valid sections: {', '.join(SECTIONS)}")
+    missing = [k for k in SECTIONS if k not in document]
+    if missing:
+        raise ComponentError(
+            f"{missing[0]}: missing section in {path} (a vehicle file describes the whole vehicle; "
+            f"copy {default_vehicle_file().name} and edit it)"
+        )
+    folder = path.resolve().parent
+    initial_soc = document["initial_soc"]
+    if not _is_number(initial_soc):
+        raise ComponentError(f"initial_soc: expected a number, got {initial_soc!r}")
+    vehicle = _build("vehicle", document["vehicle"], {"vehicle": Vehicle}, None, folder)
+    engine = _build("engine", document["engine"], _ENGINE_MODELS, "willans", folder)
+    mg1 = _build("mg1", document["mg1"], _MOTOR_MODELS, "loss_model", folder, name="mg1")
+    mg2 = _build("mg2", document["mg2"], _MOTOR_MODELS, "loss_model", folder, name="mg2")
+    battery = _build("battery", document["battery"], _BATTERY_MODELS, "energy_counting", folder)
+    return Powertrain(engine=engine, mg1=mg1, mg2=mg2, battery=battery, vehicle=vehicle,
+                      initial_soc=float(initial_soc), source=str(path))

@@ -1,0 +1,207 @@
+"""Vehicle longitudinal dynamics: road load, wheel and gearbox-output quantities.
+
+The road-load force at the wheels is (thesis Sec. 3.1, parameters of Table 3.1
+and Appendix A)::
+
+    F = m g f0 cos(theta) [v > 0]  +  m g sin(theta)  +  1/2 rho c_d A v^2  +  m a
+
+or, when road-load coefficients are given (a coast-down fit, as published for
+certification vehicles)::
+
+    F = (A + B v) [v > 0]  +  C v^2  +  m g sin(theta)  +  m a
+
+The gearbox "output" node of the planetary-gear model is the shaft *before*
+the final drive, so::
+
+    omega_out = v / r_tyre * i_fd
+    T_out     = F r_tyre / (i_fd eta_fd)   (driving, F > 0)
+    T_out     = F r_tyre eta_fd / i_fd     (braking, F < 0)
+
+with ``eta_fd = 1`` by default (the thesis models a lossless final drive).
+
+Rolling resistance at standstill
+--------------------------------
+Rolling resistance (and the constant and linear road-load terms) act only when
+the vehicle moves (``v > 0``).  At ``v = 0`` a stationary vehicle needs no
+propulsive force (the brakes hold it); counting ``m g f0`` there would bill the
+powertrain for a force that does no work, and at ``v = 0`` the wheel power is
+zero anyway.  A per-step DP evaluates the force at the step mean speed, which
+is positive for any step in which the vehicle moves, so launches do include
+rolling resistance.  The aerodynamic term is zero at ``v = 0`` by itself.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ComponentError
+
+__all__ = ["Vehicle"]
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """Vehicle body, tyres, final drive and road load.
+
+    Parameters
+    ----------
+    mass_kg : float [kg]
+        Vehicle test mass (thesis: 1450 kg).
+    rolling_resistance_coefficient : float [-]
+        ``f0`` (thesis: 0.015).
+    drag_coefficient : float [-]
+        ``c_d`` (thesis: 0.3).
+    frontal_area_m2 : float [m²]
+        ``A`` (thesis: 2.1 m²).
+    air_density_kg_m3 : float [kg/m³]
+        ``rho`` (thesis: 1.225).
+    gravity_m_s2 : float [m/s²]
+        ``g`` (thesis: 9.8).
+    tyre_radius_m : float [m]
+        Rolling radius (thesis: 0.33 m).
+    final_drive_ratio : float [-]
+        ``i_fd`` (thesis: 3.95): output-shaft speed over wheel speed.
+    final_drive_efficiency : float [-]
+        ``eta_fd`` in (0, 1]; default 1 (lossless, as in the thesis).
+    road_load_a_n, road_load_b_n_s_m, road_load_c_n_s2_m2 : float, optional
+        Road-load coefficients ``F = A + B v + C v²`` [N, N·s/m, N·s²/m²].
+        Give all three to replace the rolling and aerodynamic terms; give none
+        to use ``f0``, ``c_d``, ``A``, ``rho``.
+
+    Raises
+    ------
+    ComponentError
+        A non-positive mass, radius, ratio or area, an efficiency outside
+        (0, 1], negative coefficients, or only some of the A/B/C coefficients.
+    """
+
+    mass_kg: float = 1450.0
+    rolling_resistance_coefficient: float = 0.015
+    drag_coefficient: float = 0.3
+    frontal_area_m2: float = 2.1
+    air_density_kg_m3: float = 1.225
+    gravity_m_s2: float = 9.8
+    tyre_radius_m: float = 0.33
+    final_drive_ratio: float = 3.95
+    final_drive_efficiency: float = 1.0
+    road_load_a_n: float | None = None
+    road_load_b_n_s_m: float | None = None
+    road_load_c_n_s2_m2: float | None = None
+
+    def __post_init__(self):
+        for key in ("mass_kg", "tyre_radius_m", "final_drive_ratio", "gravity_m_s2",
+                    "frontal_area_m2", "air_density_kg_m3"):
+            value = getattr(self, key)
+            if not np.isfinite(value) or value <= 0:
+                raise ComponentError(f"vehicle.{key} must be a positive number, got {value!r}")
+        for key in ("rolling_resistance_coefficient", "drag_coefficient"):
+            value = getattr(self, key)
+            if not np.isfinite(value) or value < 0:
+                raise ComponentError(f"vehicle.{key} must be >= 0, got {value!r}")
+        if not 0 < self.final_drive_efficiency <= 1:
+            raise ComponentError(
+                f"vehicle.final_drive_efficiency must be in (0, 1], got {self.final_drive_efficiency!r}"
+            )
+        abc = (self.road_load_a_n, self.road_load_b_n_s_m, self.road_load_c_n_s2_m2)
+        given = [c is not None for c in abc]
+        if any(given) and not all(given):
+            raise ComponentError(
+                "vehicle.road_load_a_n, road_load_b_n_s_m, road_load_c_n_s2_m2: give all three "
+                "or none (none uses rolling_resistance_coefficient and the drag terms)"
+            )
+        if all(given):
+            for key, value in zip(("road_load_a_n", "road_load_b_n_s_m", "road_load_c_n_s2_m2"), abc):
+                if not np.isfinite(value) or value < 0:
+                    raise ComponentError(f"vehicle.{key} must be >= 0, got {value!r}")
+
+    @property
+    def uses_road_load_coefficients(self) -> bool:
+        """True when the A/B/C road-load coefficients replace f0 and c_d."""
+        return self.road_load_a_n is not None
+
+    def road_load_force_n(self, speed_m_s, accel_m_s2, grade_rad=0.0):
+        """Tractive force needed at the wheels [N].
+
+        Parameters
+        ----------
+        speed_m_s : array_like [m/s]
+            Vehicle speed (>= 0).  For a per-step DP pass the step mean speed.
+        accel_m_s2 : array_like [m/s²]
+            Vehicle acceleration.
+        grade_rad : array_like [rad], optional
+            Road grade, positive uphill; default 0.
+
+        Returns
+        -------
+        ndarray [N]
+            Force the wheels must exert on the road (negative: braking needed).
+
+        Notes
+        -----
+        Rolling resistance applies only for ``v > 0`` (see the module notes).
+        No rotating-inertia allowance is added for the wheels: the thesis
+        lumps the vehicle into ``m`` and the gearbox inertias are in the
+        dynamics model.
+        """
+        speed = np.asarray(speed_m_s, dtype=float)
+        accel = np.asarray(accel_m_s2, dtype=float)
+        grade = np.asarray(grade_rad, dtype=float)
+        moving = speed > 0
+        weight = self.mass_kg * self.gravity_m_s2
+        if self.uses_road_load_coefficients:
+            resist = np.where(moving, self.road_load_a_n + self.road_load_b_n_s_m * speed, 0.0)
+            resist = resist + self.road_load_c_n_s2_m2 * speed * speed
+        else:
+            rolling = np.where(moving, weight * self.rolling_resistance_coefficient * np.cos(grade), 0.0)
+            aero = 0.5 * self.air_density_kg_m3 * self.drag_coefficient * self.frontal_area_m2 * speed * speed
+            resist = rolling + aero
+        return resist + weight * np.sin(grade) + self.mass_kg * accel
+
+    def wheel_torque_nm(self, speed_m_s, accel_m_s2, grade_rad=0.0):
+        """Torque at the wheels (sum over driven wheels) [N·m]: ``F r_tyre``."""
+        return self.road_load_force_n(speed_m_s, accel_m_s2, grade_rad) * self.tyre_radius_m
+
+    def wheel_power_w(self, speed_m_s, accel_m_s2, grade_rad=0.0):
+        """Power at the wheels [W]: ``F v`` (negative when braking)."""
+        return self.road_load_force_n(speed_m_s, accel_m_s2, grade_rad) * np.asarray(speed_m_s, dtype=float)
+
+    def wheel_speed_rad_s(self, speed_m_s):
+        """Wheel angular speed [rad/s]: ``v / r_tyre``."""
+        return np.asarray(speed_m_s, dtype=float) / self.tyre_radius_m
+
+    def output_shaft_speed_rad_s(self, speed_m_s):
+        """Speed of the gearbox output shaft, before the final drive [rad/s].
+
+        Parameters
+        ----------
+        speed_m_s : array_like [m/s]
+            Vehicle speed.
+
+        Returns
+        -------
+        ndarray [rad/s]
+            ``v / r_tyre * i_fd``.
+        """
+        return np.asarray(speed_m_s, dtype=float) / self.tyre_radius_m * self.final_drive_ratio
+
+    def output_shaft_torque_nm(self, force_n):
+        """Torque the gearbox output shaft must deliver for a wheel force [N·m].
+
+        Parameters
+        ----------
+        force_n : array_like [N]
+            Tractive force at the wheels (e.g. from :meth:`road_load_force_n`).
+
+        Returns
+        -------
+        ndarray [N·m]
+            ``F r / (i_fd eta_fd)`` when driving and ``F r eta_fd / i_fd`` when
+            braking (final-drive losses always cost energy).  With the default
+            ``eta_fd = 1`` both are ``F r / i_fd``.
+        """
+        force = np.asarray(force_n, dtype=float)
+        eta = self.final_drive_efficiency
+        wheel_torque = force * self.tyre_radius_m
+        return np.where(force >= 0, wheel_torque / eta, wheel_torque * eta) / self.final_drive_ratio
