@@ -1,0 +1,36 @@
+"""``hevpg cycles``: table of the bundled drive cycles (or of given CSV files)."""
+
+from __future__ import annotations
+
+import argparse
+
+import pandas as pd
+
+from ..cycles import list_cycles, load_cycle
+from .common import print_json
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "cycles",
+        help="list the bundled drive cycles: duration, distance, max and mean speed",
+        description="Summarise drive cycles: the bundled ones by default, or the names / CSV files given.",
+    )
+    p.add_argument("cycles", nargs="*", metavar="CYCLE",
+                   help="bundled cycle name or CSV file (default: every bundled cycle)")
+    p.add_argument("--unit", default=None, help="speed unit of a CSV with a plain 'speed' column: km/h, m/s, mph")
+    p.add_argument("--resample", action="store_true", help="resample non-uniform CSV traces to 1 s")
+    p.add_argument("--json", action="store_true", help="print JSON on stdout")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    names = args.cycles or list_cycles()
+    rows = [load_cycle(name, unit=args.unit, resample=args.resample).summary() for name in names]
+    if args.json:
+        print_json({"cycles": rows})
+        return 0
+    frame = pd.DataFrame(rows)[["name", "duration_s", "distance_km", "max_speed_kmh", "mean_speed_kmh"]]
+    frame.columns = ["cycle", "duration [s]", "distance [km]", "max speed [km/h]", "mean speed [km/h]"]
+    print(frame.to_string(index=False, float_format=lambda x: f"{x:.3f}" if abs(x) < 100 else f"{x:.1f}"))
+    return 0

@@ -1,0 +1,41 @@
+"""``hevpg maps``: write the component maps and cycle traces of a vehicle as PNG files."""
+
+from __future__ import annotations
+
+import argparse
+
+from ..components.params import load_powertrain
+from .common import log, out_dir, print_json
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "maps",
+        help="plot the engine and motor efficiency maps and drive-cycle traces",
+        description="Write engine efficiency/BSFC, MG1 and MG2 efficiency maps and cycle speed traces "
+        "(PNG) for a vehicle file; the file names are listed on stderr.",
+    )
+    p.add_argument("--vehicle", default=None, metavar="FILE",
+                   help="vehicle YAML file (default: the bundled thesis_vehicle.yaml)")
+    p.add_argument("--out", default="maps", metavar="DIR", help="output folder (default: ./maps)")
+    p.add_argument("--cycle", action="append", default=None, metavar="CYCLE",
+                   help="cycle to plot, repeatable (default: us06)")
+    p.add_argument("--no-thesis-quintic", action="store_true",
+                   help="skip the plot of the thesis's printed engine map")
+    p.add_argument("--json", action="store_true", help="print the list of files as JSON on stdout")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    # Imported here so that other sub-commands do not pay for matplotlib.
+    from ..plots.maps import write_component_plots
+
+    powertrain = load_powertrain(args.vehicle)
+    folder = out_dir(args.out)
+    files = write_component_plots(powertrain, folder, cycles=args.cycle or ["us06"],
+                                  include_thesis_quintic=not args.no_thesis_quintic)
+    for path in files:
+        log(f"wrote {path}")
+    if args.json:
+        print_json({"files": [str(p) for p in files]})
+    return 0
