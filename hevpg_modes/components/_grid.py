@@ -25,8 +25,8 @@ def _cell_index(grid: np.ndarray, points: np.ndarray) -> np.ndarray:
     if np.allclose(np.diff(grid), step, rtol=1e-12, atol=0.0):
         # Uniform grid: direct arithmetic is several times faster than a search.
         with np.errstate(invalid="ignore"):
-            index = ((points - grid[0]) * (1.0 / step)).astype(np.intp)
-        return np.clip(index, 0, n - 2, out=index)
+            index = np.asarray((points - grid[0]) * (1.0 / step)).astype(np.intp)
+        return np.clip(index, 0, n - 2)
     return np.clip(np.searchsorted(grid, points, side="right") - 1, 0, n - 2)
 
 
@@ -73,8 +73,7 @@ def bilinear(x_grid: np.ndarray, y_grid: np.ndarray, values: np.ndarray, x, y) -
         invalid |= nan_flat[i00 + ny] & right & low
         invalid |= nan_flat[i00 + 1] & left & high
         invalid |= nan_flat[i00 + ny + 1] & right & high
-    result[invalid] = np.nan
-    return result
+    return np.where(invalid, np.nan, result)
 
 
 def read_grid_csv(path, x_column: str, y_column: str, value_columns: tuple[str, ...],
