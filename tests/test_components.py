@@ -217,7 +217,7 @@ ENGINES = {
 
 
 @pytest.mark.parametrize("name", sorted(ENGINES), ids=sorted(ENGINES))
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=200, deadline=None, derandomize=True)
 @given(speed=st.floats(0, 500), load=st.floats(0, 1))
 def test_fuel_power_times_efficiency_is_brake_power(name, speed, load):
     engine = ENGINES[name]
@@ -361,7 +361,7 @@ MOTORS = {"mg1": thesis_mg1(), "mg2": thesis_mg2()}
 
 
 @pytest.mark.parametrize("name", sorted(MOTORS), ids=sorted(MOTORS))
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=200, deadline=None, derandomize=True)
 @given(speed_fraction=st.floats(-1, 1), torque_fraction=st.floats(-1, 1))
 def test_motor_power_balance_in_both_quadrants(name, speed_fraction, torque_fraction):
     motor = MOTORS[name]
@@ -510,7 +510,7 @@ def test_battery_power_limits_give_nan():
     assert list(battery.within_soc_window([0.29, 0.3, 0.9, 0.91])) == [False, True, True, False]
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=200, deadline=None, derandomize=True)
 @given(power=st.floats(-120e3, 120e3), soc=st.floats(0.3, 0.9))
 def test_internal_resistance_power_balance(power, soc):
     battery = InternalResistanceBattery(open_circuit_voltage_v=(330.0, 360.0), resistance_ohm=(0.12, 0.09),

@@ -86,7 +86,7 @@ def test_step_quantities_follow_the_documented_definitions():
     assert cycle.distance_m == pytest.approx(np.trapezoid(v, cycle.time_s), rel=1e-12)
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=60, deadline=None, derandomize=True)
 @given(
     speeds=st.lists(st.floats(0, 60, allow_nan=False), min_size=2, max_size=60),
     dt=st.sampled_from([0.1, 0.5, 1.0, 2.0]),
@@ -102,7 +102,7 @@ def test_kinetic_energy_telescopes_and_distance_is_trapezoidal(speeds, dt):
     assert cycle.dt_s == pytest.approx(dt)
 
 
-@settings(max_examples=30, deadline=None)
+@settings(max_examples=30, deadline=None, derandomize=True)
 @given(
     inner=st.lists(st.floats(0.1, 40, allow_nan=False), min_size=1, max_size=20),
     n=st.integers(1, 4),
