@@ -1,0 +1,517 @@
+"""Supervisory control for the forward simulation: an optimal strategy as a policy.
+
+The thesis (Rajput 2023, ch. 4) put its optimal energy-management result
+into the dSPACE soft ECU as *lookup tables indexed by time*.  That works only
+while the vehicle is on schedule; when it falls behind (a launch it cannot
+make, a driver slower than the cycle) the table keeps commanding the set-points
+of a vehicle that is elsewhere.  This module offers both:
+
+:class:`TimeTablePolicy`
+    The thesis's form: the row of the policy frame that covers the current
+    time (zero-order hold for the clutch state and engine on/off, linear
+    interpolation for the engine speed set-point, whose slope is the
+    speed-loop feed-forward).
+:class:`StateFeedbackPolicy`
+    A map from the *measured* state ``(vehicle speed, output torque demand,
+    SoC)`` to the clutch state and engine set-point, built from the same frame
+    by k-nearest-neighbour voting on a grid (computed once), so a lookup is
+    O(1) per step.  It keeps working when the vehicle is off schedule.
+
+A *policy frame* is a DataFrame with the columns of ``hevpg dp`` (see
+:data:`POLICY_COLUMNS`), one row per cycle step; :func:`rule_policy_frame`
+builds one from a simple rule (1EV below a power threshold, input split above)
+so the simulation can be exercised without the DP, and :func:`load_policy_frame`
+reads one from CSV.
+
+References
+----------
+.. [1] D. Rajput, "Optimal Transmission System for Energy-Efficient Hybrid
+   Electrified Powertrains", PhD thesis, Coventry University, 2023, ch. 4
+   (software-in-the-loop check with lookup tables), Appendix B (table samples).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import NamedTuple, Sequence
+
+import numpy as np
+import pandas as pd
+
+from .classify import classify_topology
+from .dynamics import parse_state
+from .errors import HevpgError
+from .topology import Topology
+
+__all__ = [
+    "POLICY_COLUMNS",
+    "PolicyError",
+    "SetPoint",
+    "Policy",
+    "TimeTablePolicy",
+    "StateFeedbackPolicy",
+    "make_policy",
+    "load_policy_frame",
+    "rule_policy_frame",
+]
+
+#: Columns a policy frame must have (the ``hevpg dp`` frame has these and more).
+POLICY_COLUMNS = (
+    "time_s",
+    "speed_m_s",
+    "output_torque_demand_nm",
+    "clutch_state",
+    "engine_on",
+    "engine_speed_rad_s",
+    "engine_torque_nm",
+    "mg1_torque_nm",
+    "mg2_torque_nm",
+)
+#: Optional columns used when present.
+OPTIONAL_COLUMNS = ("soc", "mg1_speed_rad_s", "mg2_speed_rad_s", "output_torque_nm", "brake_torque_nm",
+                    "shortfall_nm", "fuel_rate_g_s", "battery_power_w", "mode_type")
+
+
+class PolicyError(HevpgError, ValueError):
+    """A policy frame is invalid (missing column, unknown clutch state, empty)."""
+
+
+class SetPoint(NamedTuple):
+    """What the supervisor asks of the inner controllers for one instant.
+
+    Attributes
+    ----------
+    mode : int
+        Index into :attr:`Policy.modes` (a ``(clutches, engine_on)`` pair).
+    engine_speed_rad_s : float [rad/s]
+        Engine speed set-point (used where the clutch state leaves it free).
+    engine_speed_rate_rad_s2 : float [rad/s²]
+        Its rate of change (feed-forward of the speed loop).
+    engine_torque_nm : float [N m]
+        Engine torque command (used when the engine is fuelled).
+    mg1_torque_nm, mg2_torque_nm : float [N m]
+        The policy's MG torques: the starting point of the torque allocation
+        where the clutch state leaves the split between the MGs free.
+    mg1_speed_rad_s, mg2_speed_rad_s : float [rad/s]
+        MG speed set-points (NaN: not given), used only by 3-DoF states.
+    """
+
+    mode: int
+    engine_speed_rad_s: float
+    engine_speed_rate_rad_s2: float
+    engine_torque_nm: float
+    mg1_torque_nm: float
+    mg2_torque_nm: float
+    mg1_speed_rad_s: float
+    mg2_speed_rad_s: float
+
+
+def _check_frame(frame: pd.DataFrame) -> pd.DataFrame:
+    if not isinstance(frame, pd.DataFrame):
+        raise PolicyError(f"a policy frame must be a pandas DataFrame, got {type(frame).__name__}")
+    missing = [c for c in POLICY_COLUMNS if c not in frame.columns]
+    if missing:
+        raise PolicyError(
+            f"policy frame lacks column(s) {missing}; a policy frame has the columns of `hevpg dp`: "
+            f"{list(POLICY_COLUMNS)}"
+        )
+    if len(frame) < 2:
+        raise PolicyError(f"policy frame needs at least 2 rows, got {len(frame)}")
+    frame = frame.reset_index(drop=True).copy()
+    t = frame["time_s"].to_numpy(dtype=float)
+    if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
+        raise PolicyError("policy frame: time_s must be finite and strictly increasing")
+    frame["clutch_state"] = frame["clutch_state"].fillna("none").astype(str)
+    frame["engine_on"] = frame["engine_on"].astype(bool)
+    for column in ("engine_speed_rad_s", "engine_torque_nm", "mg1_torque_nm", "mg2_torque_nm",
+                   "speed_m_s", "output_torque_demand_nm"):
+        frame[column] = pd.to_numeric(frame[column], errors="coerce").astype(float)
+    return frame
+
+
+class Policy:
+    """Base class of the supervisory policies built from a policy frame.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        Policy frame (see :data:`POLICY_COLUMNS`).
+    topology : Topology
+        The clutch-state labels of the frame are parsed against it.
+
+    Attributes
+    ----------
+    modes : list of (tuple of str, bool)
+        Distinct ``(engaged clutches, engine_on)`` pairs of the frame, most
+        used first.
+    mode_use_s : list of float
+        Time [s] the frame spends in each mode.
+    frame : pandas.DataFrame
+        The validated frame.
+    """
+
+    kind = "base"
+
+    def __init__(self, frame: pd.DataFrame, topology: Topology):
+        frame = _check_frame(frame)
+        self.frame = frame
+        self.topology = topology
+        labels = frame["clutch_state"].tolist()
+        parsed: dict[str, tuple[str, ...]] = {}
+        for label in set(labels):
+            try:
+                parsed[label] = parse_state(topology, label)
+            except HevpgError as exc:
+                raise PolicyError(f"policy frame: clutch state {label!r}: {exc}") from None
+        keys = [(parsed[l], bool(on)) for l, on in zip(labels, frame["engine_on"].tolist())]
+        t = frame["time_s"].to_numpy(dtype=float)
+        dt = np.diff(t, append=t[-1] + (t[-1] - t[-2]))
+        use: dict[tuple, float] = {}
+        for key, d in zip(keys, dt):
+            use[key] = use.get(key, 0.0) + float(d)
+        self.modes = sorted(use, key=lambda k: (-use[k], len(k[0]), k))
+        self.mode_use_s = [use[m] for m in self.modes]
+        index = {m: i for i, m in enumerate(self.modes)}
+        self._row_mode = np.array([index[k] for k in keys], dtype=int)
+        self._time = t
+        self._t0 = float(t[0])
+        self._dt = float((t[-1] - t[0]) / (len(t) - 1))
+        self._engine_speed = np.nan_to_num(frame["engine_speed_rad_s"].to_numpy(dtype=float))
+        self._engine_torque = np.nan_to_num(frame["engine_torque_nm"].to_numpy(dtype=float))
+        self._mg1_torque = np.nan_to_num(frame["mg1_torque_nm"].to_numpy(dtype=float))
+        self._mg2_torque = np.nan_to_num(frame["mg2_torque_nm"].to_numpy(dtype=float))
+        nan = np.full(len(frame), np.nan)
+        self._mg1_speed = frame["mg1_speed_rad_s"].to_numpy(dtype=float) if "mg1_speed_rad_s" in frame else nan
+        self._mg2_speed = frame["mg2_speed_rad_s"].to_numpy(dtype=float) if "mg2_speed_rad_s" in frame else nan
+
+    def setpoint(self, time_s: float, speed_m_s: float, torque_demand_nm: float, soc: float) -> SetPoint:
+        """Set-point for the current instant (see the subclasses)."""
+        raise NotImplementedError
+
+    def _row_setpoint(self, row: int, rate: float = 0.0, speed: float | None = None) -> SetPoint:
+        return SetPoint(
+            int(self._row_mode[row]),
+            float(self._engine_speed[row]) if speed is None else speed,
+            rate,
+            float(self._engine_torque[row]),
+            float(self._mg1_torque[row]),
+            float(self._mg2_torque[row]),
+            float(self._mg1_speed[row]),
+            float(self._mg2_speed[row]),
+        )
+
+    def describe(self) -> dict:
+        """Plain-data summary (kind, modes and their use)."""
+        return {
+            "kind": self.kind,
+            "modes": [
+                {"clutches": "+".join(c) or "none", "engine_on": on, "time_s": round(s, 3)}
+                for (c, on), s in zip(self.modes, self.mode_use_s)
+            ],
+        }
+
+
+class TimeTablePolicy(Policy):
+    """The thesis's supervisory controller: the policy as a time-indexed lookup table.
+
+    At time ``t`` the row ``k = floor((t - t0) / Δ)`` (the step that covers
+    ``t``) gives the clutch state, engine on/off, engine torque and MG torques
+    (zero-order hold).  The engine speed set-point is interpolated linearly
+    between the rows ``k`` and ``k + 1`` while both are fuelled in the same
+    mode, and its slope is returned as the speed-loop feed-forward.  The
+    measured speed, demand and SoC are ignored, as in the thesis's soft ECU.
+    """
+
+    kind = "table"
+
+    def setpoint(self, time_s, speed_m_s=0.0, torque_demand_nm=0.0, soc=0.0) -> SetPoint:
+        x = (time_s - self._t0) / self._dt
+        n = self._row_mode.size
+        k = min(max(int(x), 0), n - 1)
+        if k + 1 < n and self._row_mode[k + 1] == self._row_mode[k]:
+            w0, w1 = self._engine_speed[k], self._engine_speed[k + 1]
+            frac = min(max(x - k, 0.0), 1.0)
+            return self._row_setpoint(k, (w1 - w0) / self._dt, w0 + frac * (w1 - w0))
+        return self._row_setpoint(k)
+
+
+class StateFeedbackPolicy(Policy):
+    """The policy as a map of the measured state: ``(v, T_demand, SoC) -> set-point``.
+
+    Built once from the policy frame: on a grid of vehicle speed, output
+    torque demand and SoC, every cell takes the mode most frequent among the
+    ``neighbours`` nearest frame rows (distance with the scales below), and
+    the mean engine speed, engine torque and MG torques of those neighbours
+    that share that mode.  A lookup is then an index computation.  Because it
+    reads the measured state, it keeps commanding sensible modes when the
+    vehicle has fallen behind the cycle (where a time table would command the
+    set-points of a vehicle that is elsewhere).
+
+    Parameters
+    ----------
+    frame, topology
+        As :class:`Policy`.
+    speed_scale_m_s, torque_scale_nm, soc_scale : float
+        Distance scales of the three coordinates (a difference of one scale
+        weighs as much in each).  SoC weighs little by default: the optimal
+        trajectory visits a narrow SoC band, so SoC mostly breaks ties.
+    neighbours : int
+        Number of frame rows that vote in each cell.
+    speed_step_m_s, torque_step_nm : float
+        Grid steps.
+    """
+
+    kind = "feedback"
+
+    def __init__(self, frame, topology, speed_scale_m_s: float = 1.5, torque_scale_nm: float = 15.0,
+                 soc_scale: float = 0.05, neighbours: int = 5, speed_step_m_s: float = 0.5,
+                 torque_step_nm: float = 5.0, soc_points: int = 5):
+        super().__init__(frame, topology)
+        f = self.frame
+        v = f["speed_m_s"].to_numpy(dtype=float)
+        T = f["output_torque_demand_nm"].to_numpy(dtype=float)
+        soc = f["soc"].to_numpy(dtype=float) if "soc" in f else np.zeros(len(f))
+        soc = np.nan_to_num(soc)
+        self._v_grid = np.arange(0.0, np.nanmax(v) + 2 * speed_step_m_s, speed_step_m_s)
+        self._T_grid = np.arange(np.floor(np.nanmin(T) / torque_step_nm) * torque_step_nm - torque_step_nm,
+                                 np.nanmax(T) + 2 * torque_step_nm, torque_step_nm)
+        lo, hi = float(np.min(soc)), float(np.max(soc))
+        self._soc_grid = np.linspace(lo, hi, soc_points) if hi > lo else np.array([lo])
+        self._steps = (speed_step_m_s, torque_step_nm)
+        V, TT, S = np.meshgrid(self._v_grid, self._T_grid, self._soc_grid, indexing="ij")
+        cells = np.column_stack([V.ravel() / speed_scale_m_s, TT.ravel() / torque_scale_nm, S.ravel() / soc_scale])
+        samples = np.column_stack([v / speed_scale_m_s, T / torque_scale_nm, soc / soc_scale])
+        ok = np.all(np.isfinite(samples), axis=1)
+        rows = np.flatnonzero(ok)
+        samples = samples[rows]
+        k = int(min(neighbours, len(rows)))
+        n_cells = cells.shape[0]
+        mode = np.empty(n_cells, dtype=int)
+        values = np.empty((n_cells, 4))
+        table = np.column_stack([self._engine_speed, self._engine_torque, self._mg1_torque, self._mg2_torque])
+        chunk = max(1, 2_000_000 // max(len(rows), 1))
+        for start in range(0, n_cells, chunk):
+            block = cells[start:start + chunk]
+            d2 = ((block[:, None, :] - samples[None, :, :]) ** 2).sum(axis=2)
+            nearest = np.argpartition(d2, k - 1, axis=1)[:, :k] if k < len(rows) else np.tile(
+                np.arange(len(rows)), (block.shape[0], 1))
+            for i, nn in enumerate(nearest):
+                idx = rows[nn]
+                modes = self._row_mode[idx]
+                counts = np.bincount(modes)
+                # ties go to the nearest neighbour's mode
+                best = counts.max()
+                order = nn[np.argsort(d2[i, nn])]
+                winner = next(int(self._row_mode[rows[j]]) for j in order if counts[self._row_mode[rows[j]]] == best)
+                same = idx[modes == winner]
+                mode[start + i] = winner
+                values[start + i] = table[same].mean(axis=0)
+        shape = V.shape
+        self._mode_grid = mode.reshape(shape).tolist()
+        self._value_grid = values.reshape(shape + (4,)).tolist()
+
+    def _index(self, grid, x, step):
+        i = int(round((x - grid[0]) / step))
+        return min(max(i, 0), grid.size - 1)
+
+    def setpoint(self, time_s, speed_m_s, torque_demand_nm, soc) -> SetPoint:
+        i = self._index(self._v_grid, speed_m_s, self._steps[0])
+        j = self._index(self._T_grid, torque_demand_nm, self._steps[1])
+        if self._soc_grid.size > 1:
+            ks = int(np.clip(round((soc - self._soc_grid[0]) / (self._soc_grid[1] - self._soc_grid[0])), 0,
+                             self._soc_grid.size - 1))
+        else:
+            ks = 0
+        w, te, t1, t2 = self._value_grid[i][j][ks]
+        return SetPoint(self._mode_grid[i][j][ks], w, 0.0, te, t1, t2, float("nan"), float("nan"))
+
+
+def make_policy(frame: pd.DataFrame, topology: Topology, kind: str = "table", **options) -> Policy:
+    """Build a policy of ``kind`` (``"table"`` or ``"feedback"``) from a policy frame."""
+    kinds = {"table": TimeTablePolicy, "feedback": StateFeedbackPolicy}
+    if kind not in kinds:
+        raise PolicyError(f"unknown policy kind {kind!r}; valid kinds: {sorted(kinds)}")
+    return kinds[kind](frame, topology, **options)
+
+
+def load_policy_frame(path) -> pd.DataFrame:
+    """Read a policy frame from a CSV file (as written by ``hevpg dp --out``)."""
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"policy file not found: {path}")
+    try:
+        frame = pd.read_csv(path)
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+        raise PolicyError(f"cannot read policy file {path}: {exc}") from None
+    return _check_frame(frame)
+
+
+# ---------------------------------------------------------------------------
+# A simple rule-based policy frame (development, tests, and a DP-free option)
+# ---------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class RuleSettings:
+    """Thresholds of :func:`rule_policy_frame`.
+
+    Attributes
+    ----------
+    ev_power_w : float [W]
+        Output power below which the vehicle drives electrically.
+    ev_speed_m_s : float [m/s]
+        Speed above which the engine is always on.
+    soc_target : float [-]
+        SoC the engine's extra charging power steers towards.
+    charge_power_w_per_soc : float [W]
+        Extra engine power per unit of SoC below ``soc_target``.
+    """
+
+    ev_power_w: float = 12e3
+    ev_speed_m_s: float = 22.0
+    soc_target: float = 0.75
+    charge_power_w_per_soc: float = 200e3
+
+
+def rule_policy_frame(topology: Topology, cycle, powertrain=None, settings: RuleSettings = RuleSettings()) -> pd.DataFrame:
+    """A policy frame from a simple rule: EV below a power threshold, a split mode above.
+
+    The rule uses, per cycle step (quasi-static, like the DP): an engine-off
+    operating mode with no free speed (1EV or 2EV) when the output power is
+    below ``ev_power_w`` and the speed below ``ev_speed_m_s``; otherwise a
+    clutch state whose controls are one free speed and one free torque, both
+    the engine's (input / output / compound split), with the engine power
+    ``P_out + charge`` put on its best-efficiency speed.  Demand beyond
+    capability is clipped and reported in ``shortfall_nm``.
+
+    It needs at least one such split state; presets without one raise
+    :class:`PolicyError`.
+    """
+    from .components.params import load_powertrain
+
+    pt = powertrain or load_powertrain()
+    veh, eng = pt.vehicle, pt.engine
+    useful = classify_topology(topology).useful()
+    ev_modes, split_modes = [], []
+    for s in useful:
+        c = s.controls
+        if c is not None and c.free_speeds == ("engine",) and c.free_torques == ("engine",):
+            split_modes.append(s)
+        off = s.engine_off_controls if s.engine_off_controls is not None else (
+            c if s.mode_type in (1, 4, 11) else None)
+        if off is not None and not off.free_speeds:
+            ev_modes.append((s, off))
+    if not split_modes or not ev_modes:
+        raise PolicyError(
+            f"rule policy: topology {topology.name!r} needs a split state (free speed and torque of the "
+            f"engine) and an EV state; use --policy dp"
+        )
+    split = split_modes[0]
+    v = cycle.speed_m_s
+    n = cycle.n_steps
+    vm = cycle.step_mean_speed_m_s
+    acc = cycle.step_acceleration_m_s2
+    force = veh.road_load_force_n(vm, acc)
+    T_out = veh.output_shaft_torque_nm(force)
+    w_out = veh.output_shaft_speed_rad_s(vm)
+    w_grid = np.linspace(eng.min_speed_on_rad_s + 5, eng.max_speed_rad_s - 10, 60)
+    soc = pt.initial_soc
+    rows = []
+    for k in range(n):
+        Tk, wk = float(T_out[k]), float(w_out[k])
+        row = dict(time_s=float(cycle.time_s[k]), speed_m_s=float(vm[k]), output_speed_rad_s=wk,
+                   output_torque_demand_nm=Tk, brake_torque_nm=0.0, shortfall_nm=0.0)
+        p_out = Tk * wk
+        choice = None
+        if (p_out < settings.ev_power_w and vm[k] < settings.ev_speed_m_s) or Tk <= 0:
+            for s, rel in ev_modes:
+                res = _quasi_static(pt, rel, wk, Tk, None, None)
+                if res is not None:
+                    choice = (s, False, res)
+                    break
+        if choice is None:
+            p_e = max(p_out, 0.0) + settings.charge_power_w_per_soc * (settings.soc_target - soc)
+            p_e = float(np.clip(p_e, 4e3, 0.95 * (eng.max_power_w or 50e3)))
+            tq = p_e / w_grid
+            fuel = eng.fuel_rate_g_s(w_grid, tq)
+            best = None
+            for j in np.argsort(np.nan_to_num(fuel, nan=np.inf)):
+                if not np.isfinite(fuel[j]):
+                    break
+                res = _quasi_static(pt, split.controls, wk, Tk, float(w_grid[j]), float(tq[j]))
+                if res is not None:
+                    best = res
+                    break
+            if best is not None:
+                choice = (split, True, best)
+        if choice is None:
+            for s, rel in ev_modes:
+                res = _quasi_static(pt, rel, wk, Tk, None, None)
+                if res is not None:
+                    choice = (s, False, res)
+                    break
+        if choice is None:
+            # beyond capability: the EV mode that delivers most, shortfall reported
+            best = None
+            for s, rel in ev_modes:
+                for scale in np.linspace(1.0, 0.0, 41):
+                    res = _quasi_static(pt, rel, wk, Tk * scale, None, None)
+                    if res is not None:
+                        break
+                if best is None or scale > best[0]:
+                    best = (scale, s, res)
+            scale, s, res = best
+            choice = (s, False, res)
+            delivered = Tk * scale
+            if Tk > 0:
+                row["shortfall_nm"] = Tk - delivered
+            else:
+                row["brake_torque_nm"] = Tk - delivered
+        s, on, res = choice
+        speeds, torques, p_batt, fuel_rate = res
+        row.update(
+            clutch_state=s.label, mode_type=s.mode_type if on else (s.engine_off_type or s.mode_type),
+            engine_on=on, engine_speed_rad_s=speeds[1], engine_torque_nm=torques[1],
+            mg1_speed_rad_s=speeds[2], mg1_torque_nm=torques[2], mg2_speed_rad_s=speeds[3],
+            mg2_torque_nm=torques[3], output_torque_nm=torques[0], battery_power_w=p_batt,
+            fuel_rate_g_s=fuel_rate, soc=soc,
+        )
+        rows.append(row)
+        soc = float(soc + pt.battery.soc_change(soc, p_batt, cycle.dt_s))
+    return pd.DataFrame(rows)
+
+
+def _quasi_static(pt, rel, w_out, T_out, w_e, T_e):
+    """Speeds, torques, battery power and fuel rate of one operating point, or None if inadmissible."""
+    u = [w_out] + ([w_e] if rel.free_speeds else [])
+    speeds = np.nan_to_num(rel.speed_matrix @ np.array(u, dtype=float))
+    if rel.free_torques == ("engine",):
+        torques = rel.torque_matrix @ np.array([T_out, T_e])
+    elif rel.free_torques:
+        # a free MG torque (2EV): try a few splits, keep the least electrical power
+        best = None
+        for x in np.linspace(-200, 200, 41):
+            tq = rel.torque_matrix @ np.array([T_out, x])
+            p = _electric(pt, speeds, tq)
+            if p is not None and (best is None or p < best[0]):
+                best = (p, tq)
+        if best is None:
+            return None
+        torques = best[1]
+    else:
+        torques = rel.torque_matrix @ np.array([T_out])
+    p_batt = _electric(pt, speeds, torques)
+    if p_batt is None:
+        return None
+    fuel = 0.0
+    if T_e is not None:
+        fuel = float(pt.engine.fuel_rate_g_s(speeds[1], torques[1]))
+        if not np.isfinite(fuel):
+            return None
+    return speeds.tolist(), torques.tolist(), p_batt, fuel
+
+
+def _electric(pt, speeds, torques):
+    p = float(pt.mg1.electrical_power_w(speeds[2], torques[2]) + pt.mg2.electrical_power_w(speeds[3], torques[3]))
+    return p if np.isfinite(p) else None

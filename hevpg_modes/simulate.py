@@ -1,0 +1,1081 @@
+"""Forward closed-loop simulation: driver, supervisor, inner controllers, clutches, gearbox.
+
+The open equivalent of the thesis's dSPACE ASM software-in-the-loop check
+(Rajput 2023, ch. 4): a driver follows the drive cycle, a supervisory
+controller holds the optimal strategy (:mod:`hevpg_modes.policy`), inner
+controllers drive the engine, MG1 and MG2, clutches synchronise and lock, and
+the gearbox dynamics ``A Ω̇ = T`` close the loop.  See ``docs/simulation.md``.
+
+Gearbox model
+-------------
+For a clutch state the admissible node speeds are ``ω_nodes = N ξ`` (``N``
+from :func:`hevpg_modes.dynamics.kinematics`, extended to every node, held
+nodes zero) and the dynamics are::
+
+    G ξ̇ = Kᵀ T,    G = Nᵀ J N,    component accelerations = A* T,  A* = K G⁻¹ Kᵀ
+
+with ``T = (T_out, T_e, T_mg1, T_mg2)`` the torques applied *to* the gearbox
+(``T_out`` = road load and friction brake reflected to the output shaft) and
+``J`` the node inertias: the thesis's I_e = 0.5, I_mg1 = I_mg2 = 0.2 kg m²,
+the vehicle (m r² / i_fd²) on the output node, and a finite inertia
+``free_node_inertia_kg_m2`` (default 0.01 kg m², a carrier with its planets)
+on nodes without a component.  This ``A*`` is the thesis's eq. 3.17 (``A = M
+A_o Mᵀ``), by the null-space route of MODE_TYPES.md, which the foundation
+checks equal (the tests check it again for every clutch state simulated).
+All matrices are floats, computed once per clutch state.
+
+Integration is explicit Euler on ξ (torques held over a step), which makes
+the mechanical energy balance exact when the work is counted at mid-step
+speeds: ``½ξ₊ᵀGξ₊ - ½ξᵀGξ = Δt Tᵀ K (ξ + ξ₊)/2``.
+
+Clutch model
+------------
+An explicit synchronisation rule (documented in ``docs/simulation.md``):
+clutches leaving the state open at once (the speed space grows, no jump);
+clutches entering it first *synchronise*: the state stays the intermediate one
+(old ∩ new) while the MGs drive each slip speed to zero (a slip row with the
+highest priority in the torque allocation, ``ṡ = -s/τ``); the clutch locks
+when every slip is below ``sync_slip_rad_s``, or after ``sync_max_s`` at the
+latest.  At lock-up the speeds are projected onto the new state conserving
+generalised momentum (``ξ₊ = G₊⁻¹ N₊ᵀ J N ξ``, the impulsive clutch torque),
+so what jump remains is below the slip threshold and its energy loss is
+booked as clutch loss.  The output torque during synchronisation comes from
+whatever is coupled in the intermediate state (MG2 in every preset), which is
+how the torque interruption is filled.
+
+Inner controllers
+-----------------
+A resolved-acceleration allocation, exact for every mode: the engine gets its
+torque command (clipped to its full-load curve, zero when unfuelled), and the
+MG torques solve, in priority order, (1) slip decay during synchronisation,
+(2) the engine speed loop -- a PI in acceleration form on the engine speed
+wherever the clutch state leaves it free (that is MG1 regulating the engine
+speed in the split modes), (3) the output-shaft torque demand -- the MG that
+fills the remaining wheel torque (MG2), (4) MG speed set-points in 3-DoF
+states; in the least-norm sense from the policy's MG torques where the MGs
+are redundant (2EV, fixed gear with two MGs).  When an MG saturates it is
+fixed at its limit and the rest is re-solved (speed rows weigh more than the
+output torque, so a shortfall lands on the vehicle, not on the engine speed).
+Negative demand goes to regeneration first, the rest to the friction brakes.
+
+References
+----------
+.. [1] D. Rajput, "Optimal Transmission System for Energy-Efficient Hybrid
+   Electrified Powertrains", PhD thesis, Coventry University, 2023,
+   eq. (3.11)-(3.17), ch. 4 (SIL check), Table 4.1.
+.. [2] X. Zhang, H. Peng, J. Sun, "A near-optimal power management strategy
+   for rapid component sizing of multimode power split hybrid vehicles",
+   IEEE Trans. Control Syst. Technol. 23(2), 2015 (automated modelling).
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from dataclasses import dataclass, field, replace
+from typing import Sequence
+
+import numpy as np
+import pandas as pd
+import sympy as sp
+
+from .classify import classify_state
+from .dynamics import kinematics, node_inertias
+from .errors import HevpgError
+from .policy import Policy, SetPoint
+from .topology import COMPONENTS, GROUND, Topology
+
+__all__ = [
+    "SimConfig",
+    "SimResult",
+    "Gearbox",
+    "GearState",
+    "simulate",
+    "speed_tracking",
+    "SimulationError",
+]
+
+OUT, ENG, MG1, MG2 = 0, 1, 2, 3
+KMH = 3.6
+
+
+class SimulationError(HevpgError, RuntimeError):
+    """The forward simulation cannot run (bad settings, diverging state)."""
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Settings of the forward simulation (defaults: the tuning of ``docs/simulation.md``).
+
+    Attributes
+    ----------
+    dt_s : float [s]
+        Integration step (10 ms default; the thesis's ASM ran at 1 ms).
+    free_node_inertia_kg_m2 : float [kg m²]
+        Inertia of every gear node that carries no component.
+    driver_time_constant_s : float [s]
+        Proportional gain of the driver, ``K_p = m / τ`` [N/(m/s)].
+    driver_integral_time_s : float [s]
+        ``K_i = K_p / T_i``.
+    driver_tracking_time_s : float [s]
+        Back-calculation anti-windup time constant ``T_t``.
+    engine_speed_gain_1_s, engine_speed_integral_1_s2 : float
+        PI of the engine speed loop in acceleration form:
+        ``ω̇* = ω̇_ff + k_p (ω* - ω) + k_i ∫(ω* - ω)`` (closed loop
+        ``s² + k_p s + k_i``: 8 and 16 give a double pole at 4 rad/s).
+    engine_speed_ramp_rad_s2 : float [rad/s²]
+        Rate limit of the engine speed reference (engine starts and stops).
+    sync_slip_rad_s : float [rad/s]
+        Slip below which a synchronising clutch locks.
+    sync_time_constant_s : float [s]
+        Slip decay ``ṡ = -s / τ`` during synchronisation.
+    sync_max_s : float [s]
+        Longest synchronisation; then the clutch locks anyway (momentum
+        conserved, the loss booked, the event marked ``forced``).
+    min_mode_dwell_s : float [s]
+        Shortest time between two clutch-state requests accepted.
+    engine_accel_max_rad_s2 : float [rad/s²]
+        Bound on the engine acceleration the speed loop asks for.
+    speed_row_weight, slip_row_weight : float
+        Priority of the engine-speed row when it is critical (a fuelled
+        engine within ``critical_margin_rad_s`` of its minimum or maximum
+        speed, or a stopped engine that must not be spun backwards) and of
+        the slip rows, over the output torque (weight 1), when the MGs
+        saturate.
+    relaxed_row_weight : float
+        Weight of the engine-speed row otherwise: below the output torque, so
+        an engine speed change takes longer rather than costing wheel torque.
+    critical_margin_rad_s : float [rad/s]
+    engine_torque_rate_nm_s : float [N m/s]
+        Rate limit of the engine torque command.
+    supervisor_period_s : float [s]
+        The supervisor is evaluated every this many seconds (a soft ECU task
+        rate); its inputs (speed, torque demand) are low-pass filtered with
+        the same time constant for the state-feedback map.
+    soc_update_s : float [s]
+        Period at which the SoC seen by the supervisor is updated (the
+        component models are evaluated in vectorised blocks of this length).
+    """
+
+    dt_s: float = 0.01
+    free_node_inertia_kg_m2: float = 0.01
+    driver_time_constant_s: float = 0.5
+    driver_integral_time_s: float = 2.0
+    driver_tracking_time_s: float = 0.5
+    engine_speed_gain_1_s: float = 8.0
+    engine_speed_integral_1_s2: float = 16.0
+    engine_speed_ramp_rad_s2: float = 100.0
+    engine_accel_max_rad_s2: float = 300.0
+    sync_slip_rad_s: float = 0.5
+    sync_time_constant_s: float = 0.08
+    sync_max_s: float = 1.0
+    min_mode_dwell_s: float = 0.5
+    speed_row_weight: float = 10.0
+    relaxed_row_weight: float = 0.5
+    critical_margin_rad_s: float = 25.0
+    engine_torque_rate_nm_s: float = 300.0
+    supervisor_period_s: float = 0.1
+    slip_row_weight: float = 10.0
+    soc_update_s: float = 1.0
+
+    def __post_init__(self):
+        for key in ("dt_s", "free_node_inertia_kg_m2", "driver_time_constant_s", "driver_integral_time_s",
+                    "driver_tracking_time_s", "sync_slip_rad_s", "sync_time_constant_s", "sync_max_s",
+                    "soc_update_s", "engine_speed_ramp_rad_s2"):
+            value = getattr(self, key)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise SimulationError(f"SimConfig.{key} must be a positive number, got {value!r}")
+        if self.dt_s > 0.1:
+            raise SimulationError(f"SimConfig.dt_s = {self.dt_s} s is too coarse; use at most 0.1 s")
+        if self.sync_time_constant_s < 2 * self.dt_s:
+            raise SimulationError(
+                f"SimConfig.sync_time_constant_s ({self.sync_time_constant_s} s) must be at least 2 dt_s "
+                f"({2 * self.dt_s} s) for a stable slip loop"
+            )
+
+
+# ---------------------------------------------------------------------------
+# Gearbox dynamics per clutch state (numeric, computed once)
+# ---------------------------------------------------------------------------
+
+
+@dataclass(eq=False)
+class GearState:
+    """Numeric dynamics of one clutch state.
+
+    Attributes
+    ----------
+    clutches : tuple of str
+    label : str
+    node_map : ndarray (n_nodes, n_free)
+        Node speeds = ``node_map @ ξ`` (held nodes: zero rows).
+    K : ndarray (4, n_free)
+        Component speeds (output, engine, mg1, mg2) = ``K @ ξ``.
+    G, G_inv : ndarray (n_free, n_free)
+        ``Nᵀ J N`` and its inverse.
+    Phi : ndarray (n_free, 4)
+        ``ξ̇ = Phi @ T``.
+    A_star : ndarray (4, 4)
+        ``K G⁻¹ Kᵀ``: component accelerations per component torque.
+    active : tuple of bool
+        Per component, from the exact classification (MODE_TYPES.md).
+    mode_type : int or None
+    engine_free : bool
+        The engine speed is not tied to the output speed.
+    tied_ratio : tuple of float or None
+        Per component: speed / output speed when tied to the output, else None.
+    """
+
+    clutches: tuple
+    label: str
+    node_map: np.ndarray
+    K: np.ndarray
+    G: np.ndarray
+    G_inv: np.ndarray
+    Phi: np.ndarray
+    A_star: np.ndarray
+    active: tuple
+    mode_type: int | None
+    engine_free: bool
+    tied_ratio: tuple
+    locked: tuple
+    _cache: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def n_free(self) -> int:
+        return self.K.shape[1]
+
+    def kinetic_energy_j(self, xi: np.ndarray) -> float:
+        """``½ ξᵀ G ξ`` [J]."""
+        return 0.5 * float(xi @ self.G @ xi)
+
+
+def _rank(m: np.ndarray, tol: float = 1e-9) -> int:
+    if m.size == 0:
+        return 0
+    return int(np.linalg.matrix_rank(m, tol=tol * max(1.0, float(np.abs(m).max()))))
+
+
+class Gearbox:
+    """Numeric gearbox dynamics of a topology, one :class:`GearState` per clutch state (cached).
+
+    Parameters
+    ----------
+    topology : Topology
+    free_node_inertia_kg_m2 : float [kg m²]
+        Inertia of nodes without a component (finite-inertia form).
+    """
+
+    def __init__(self, topology: Topology, free_node_inertia_kg_m2: float = 0.01):
+        self.topology = topology
+        self.free_node_inertia_kg_m2 = float(free_node_inertia_kg_m2)
+        eps = sp.nsimplify(self.free_node_inertia_kg_m2)
+        self.nodes = topology.nodes
+        self.node_index = {n: i for i, n in enumerate(self.nodes)}
+        self.J = np.array([float(v) for v in node_inertias(topology, free_node_inertia=eps)])
+        self.vehicle_inertia_kg_m2 = float(topology.inertias_kg_m2["output"])
+        self._states: dict[tuple, GearState] = {}
+        self._projections: dict[tuple, np.ndarray] = {}
+
+    def state(self, clutches: Sequence[str]) -> GearState:
+        """Dynamics of the state with these clutches engaged."""
+        key = tuple(sorted(set(clutches)))
+        if key in self._states:
+            return self._states[key]
+        kin = kinematics(self.topology, key)
+        n_free = kin.N.shape[1]
+        node_map = np.zeros((len(self.nodes), n_free))
+        N = np.array(kin.N.tolist(), dtype=float).reshape(len(kin.groups), n_free)
+        for g, members in enumerate(kin.groups):
+            for node in members:
+                node_map[self.node_index[node]] = N[g]
+        K = np.array(kin.K.tolist(), dtype=float).reshape(4, n_free)
+        if n_free == 0:
+            raise SimulationError(f"clutch state {'+'.join(key) or 'none'} locks the whole gearbox")
+        G = node_map.T @ (self.J[:, None] * node_map)
+        G_inv = np.linalg.inv(G)
+        Phi = G_inv @ K.T
+        A_star = K @ Phi
+        cls = classify_state(self.topology, key)
+        locked = tuple(bool(cls.locked[c]) for c in COMPONENTS)
+        active = tuple(bool(cls.active[c]) for c in COMPONENTS)
+        out = K[OUT]
+        ties = []
+        for i in range(4):
+            row = K[i]
+            if not np.any(np.abs(out) > 1e-12):
+                ties.append(None)
+            elif _rank(np.vstack([out, row])) <= 1:
+                j = int(np.argmax(np.abs(out)))
+                ties.append(float(row[j] / out[j]))
+            else:
+                ties.append(None)
+        state = GearState(
+            clutches=key, label="+".join(key) if key else "none", node_map=node_map, K=K, G=G, G_inv=G_inv,
+            Phi=Phi, A_star=A_star, active=active, mode_type=cls.mode_type, engine_free=ties[ENG] is None,
+            tied_ratio=tuple(ties), locked=locked,
+        )
+        self._states[key] = state
+        return state
+
+    def projection(self, old: GearState, new: GearState) -> np.ndarray:
+        """Matrix taking ξ of ``old`` to ξ of ``new`` conserving generalised momentum.
+
+        ``ξ_new = G_new⁻¹ N_newᵀ J N_old ξ_old``: the J-weighted least-squares
+        fit of the new admissible speeds to the old node speeds, which is what
+        an impulsive clutch torque does at lock-up; exact (no jump) when the
+        old speeds are admissible in the new state (a clutch opening).
+        """
+        key = (old.clutches, new.clutches)
+        if key not in self._projections:
+            self._projections[key] = new.G_inv @ new.node_map.T @ (self.J[:, None] * old.node_map)
+        return self._projections[key]
+
+    def slip_row(self, state: GearState, clutch: str) -> np.ndarray:
+        """Row giving the slip speed ``ω_u - ω_v`` (or ``ω_u`` for a brake) of a clutch in ``state``."""
+        a, b = self.topology.clutches[clutch]
+        row = state.node_map[self.node_index[a]].copy()
+        if b != GROUND:
+            row = row - state.node_map[self.node_index[b]]
+        return row
+
+    def node_speeds(self, state: GearState, xi: np.ndarray) -> np.ndarray:
+        """Speed of every node [rad/s]."""
+        return state.node_map @ xi
+
+
+# ---------------------------------------------------------------------------
+# Results
+# ---------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class SimResult:
+    """Result of :func:`simulate`.
+
+    Attributes
+    ----------
+    frame : pandas.DataFrame
+        One row per integration step (units in the column names); the columns
+        of the ``hevpg dp`` frame plus ``ref_speed_m_s``, ``speed_error_kmh``,
+        ``requested_state``, ``synchronising``, ``wheel_force_demand_n``.
+    summary : dict
+        Speed tracking, torque tracking, fuel, SoC, clutch events, energy
+        balance, runtime (see :meth:`to_dict`).
+    events : pandas.DataFrame
+        One row per clutch event (release, lock, forced lock) with the speed
+        jump and energy loss at that instant.
+    energy : dict
+        Energy flows over the cycle [J] and the balance closure.
+    """
+
+    frame: pd.DataFrame
+    summary: dict
+    events: pd.DataFrame
+    energy: dict
+
+    def to_dict(self) -> dict:
+        """The summary (the ``hevpg simulate --json`` object)."""
+        return dict(self.summary)
+
+    def to_frame(self, every_s: float | None = None) -> pd.DataFrame:
+        """The time series, optionally thinned to one row every ``every_s`` seconds."""
+        if every_s is None:
+            return self.frame
+        t = self.frame["time_s"].to_numpy()
+        dt = float(t[1] - t[0]) if len(t) > 1 else 1.0
+        stride = max(1, int(round(every_s / dt)))
+        return self.frame.iloc[::stride].reset_index(drop=True)
+
+
+def speed_tracking(frame: pd.DataFrame, shortfall_tol_nm: float = 1.0, recover_kmh: float = 0.5) -> dict:
+    """Speed-tracking statistics, over the whole cycle and over the followable time.
+
+    A *shortfall episode* starts at a step where the powertrain delivers less
+    than the driver demands by more than ``shortfall_tol_nm`` and lasts until
+    the speed error is back below ``recover_kmh``.  The rest of the time the
+    powertrain can follow the cycle; the RMS over it measures the controllers,
+    the RMS over the whole cycle also the vehicle's lack of torque.
+
+    Returns
+    -------
+    dict
+        ``speed_rms_kmh``, ``speed_max_error_kmh``, ``speed_rms_followable_kmh``,
+        ``speed_max_error_followable_kmh``, ``followable_fraction``,
+        ``shortfall_s`` (time with a shortfall), ``shortfall_episode_s``.
+    """
+    err = frame["speed_error_kmh"].to_numpy(dtype=float)
+    short = frame["shortfall_nm"].to_numpy(dtype=float) > shortfall_tol_nm
+    t = frame["time_s"].to_numpy(dtype=float)
+    dt = float(t[1] - t[0]) if len(t) > 1 else 0.0
+    episode = np.zeros(err.size, dtype=bool)
+    inside = False
+    for i in range(err.size):
+        if short[i]:
+            inside = True
+        elif inside and abs(err[i]) < recover_kmh:
+            inside = False
+        episode[i] = inside
+    follow = ~episode
+    rms = float(np.sqrt(np.mean(err ** 2))) if err.size else 0.0
+    rms_f = float(np.sqrt(np.mean(err[follow] ** 2))) if follow.any() else float("nan")
+    return {
+        "speed_rms_kmh": rms,
+        "speed_max_error_kmh": float(np.max(np.abs(err))) if err.size else 0.0,
+        "speed_rms_followable_kmh": rms_f,
+        "speed_max_error_followable_kmh": float(np.max(np.abs(err[follow]))) if follow.any() else float("nan"),
+        "followable_fraction": float(follow.mean()) if err.size else 1.0,
+        "shortfall_s": float(short.sum() * dt),
+        "shortfall_episode_s": float(episode.sum() * dt),
+    }
+
+
+# ---------------------------------------------------------------------------
+# The simulation
+# ---------------------------------------------------------------------------
+
+
+def _tabulate(fn, lo: float, hi: float, step: float) -> tuple[float, float, list]:
+    grid = np.arange(lo, hi + step, step)
+    with np.errstate(invalid="ignore"):
+        values = np.nan_to_num(np.asarray(fn(grid), dtype=float), nan=0.0)
+    return lo, step, values.tolist()
+
+
+def _interp(table, x: float) -> float:
+    lo, step, values = table
+    f = (x - lo) / step
+    if f <= 0:
+        return values[0]
+    i = int(f)
+    if i >= len(values) - 1:
+        return values[-1]
+    r = f - i
+    return values[i] + r * (values[i + 1] - values[i])
+
+
+class _Allocator:
+    """Cached least-norm torque allocation for (state, rows, unknowns)."""
+
+    def __init__(self, gearbox: Gearbox, config: SimConfig, inertias: dict):
+        self.gb = gearbox
+        self.cfg = config
+        self.row_cache: dict = {}
+        self.solve_cache: dict = {}
+        self.scale = {"eng": inertias["engine"] * config.speed_row_weight,
+                      "eng_relaxed": inertias["engine"] * config.relaxed_row_weight,
+                      "mg1": inertias["mg1"] * config.speed_row_weight,
+                      "mg2": inertias["mg2"] * config.speed_row_weight,
+                      "slip": inertias["engine"] * config.slip_row_weight}
+
+    def rows(self, state: GearState, sync: tuple, want_engine: bool, want_mgs: bool, critical: bool):
+        """Rows (in torque space, scaled) chosen by priority and rank; cached."""
+        key = (state.clutches, sync, want_engine, want_mgs, critical)
+        hit = self.row_cache.get(key)
+        if hit is not None:
+            return hit
+        names, xi_rows, t_rows = [], [], []
+
+        def add(name, xi_row, t_row, always=False):
+            trial = np.vstack(xi_rows + [xi_row]) if xi_rows else xi_row[None, :]
+            if always or _rank(trial) > len(xi_rows):
+                names.append(name)
+                xi_rows.append(xi_row)
+                t_rows.append(t_row)
+
+        A = state.A_star
+        for clutch in sync:
+            srow = self.gb.slip_row(state, clutch)
+            if np.any(np.abs(srow) > 1e-12):
+                add("slip:" + clutch, srow, self.scale["slip"] * (srow @ state.Phi))
+        J_veh = self.gb.vehicle_inertia_kg_m2
+        out_t = J_veh * A[OUT] - np.eye(4)[OUT]
+        add("out", state.K[OUT], out_t, always=True)
+        if want_engine and not state.locked[ENG]:
+            add("eng", state.K[ENG], self.scale["eng" if critical else "eng_relaxed"] * A[ENG])
+        if want_mgs:
+            for i, name in ((MG1, "mg1"), (MG2, "mg2")):
+                if state.active[i] and not state.locked[i]:
+                    add(name, state.K[i], self.scale[name] * A[i])
+        R = np.vstack(t_rows)
+        mgs = [i for i in (MG1, MG2) if state.active[i] and not state.locked[i]]
+        rank_mg = _rank(R[:, mgs]) if mgs else 0
+        engine_needed = _rank(R[:, mgs + [ENG]]) > rank_mg if not state.locked[ENG] else False
+        hit = (tuple(names), R, tuple(mgs), engine_needed)
+        self.row_cache[key] = hit
+        return hit
+
+    def solver(self, key, R: np.ndarray, unknowns: tuple):
+        skey = (key, unknowns)
+        hit = self.solve_cache.get(skey)
+        if hit is not None:
+            return hit
+        u = list(unknowns)
+        fixed = [i for i in range(4) if i not in unknowns]
+        H = R[:, u]
+        F = R[:, fixed]
+        if u:
+            L = H.T @ np.linalg.pinv(H @ H.T, rcond=1e-10)
+        else:
+            L = np.zeros((0, R.shape[0]))
+        hit = (np.array(u, dtype=int), np.array(fixed, dtype=int), H, F, L)
+        self.solve_cache[skey] = hit
+        return hit
+
+
+def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config: SimConfig | None = None,
+             progress=None) -> SimResult:
+    """Run the forward closed-loop simulation of a cycle under a policy.
+
+    Parameters
+    ----------
+    topology : Topology
+    cycle : DriveCycle
+        Reference speed, linearly interpolated between samples.
+    policy : Policy
+        Supervisory controller (:class:`~hevpg_modes.policy.TimeTablePolicy`
+        or :class:`~hevpg_modes.policy.StateFeedbackPolicy`).
+    powertrain : Powertrain, optional
+        Components (default: the bundled thesis vehicle).
+    config : SimConfig, optional
+    progress : callable, optional
+        Called with the fraction done, about once a simulated second.
+
+    Returns
+    -------
+    SimResult
+
+    Notes
+    -----
+    Fuel is accounted as ``hevpg dp`` does: engine fuel plus the equivalent
+    fuel of the net SoC change (:func:`hevpg_modes.dp.equivalent_fuel_g`).
+    """
+    from .components.params import load_powertrain
+
+    wall0 = _time.perf_counter()
+    cfg = config or SimConfig()
+    pt = powertrain or load_powertrain()
+    veh, eng, mgs_models, bat = pt.vehicle, pt.engine, (pt.mg1, pt.mg2), pt.battery
+    gb = Gearbox(topology, cfg.free_node_inertia_kg_m2)
+    inertias = {k: float(v) for k, v in topology.inertias_kg_m2.items()}
+    alloc = _Allocator(gb, cfg, inertias)
+
+    dt = cfg.dt_s
+    t_ref = np.asarray(cycle.time_s, dtype=float)
+    v_ref_samples = np.asarray(cycle.speed_m_s, dtype=float)
+    t0, t_end = float(t_ref[0]), float(t_ref[-1])
+    n_steps = int(round((t_end - t0) / dt))
+    cyc_dt = float(cycle.dt_s)
+    slopes = np.diff(v_ref_samples) / cyc_dt
+    v_list, a_list = v_ref_samples.tolist(), slopes.tolist()
+
+    # vehicle constants (plain floats: the loop must not call numpy on scalars)
+    m, r, fd = veh.mass_kg, veh.tyre_radius_m, veh.final_drive_ratio
+    eta_fd = veh.final_drive_efficiency
+    g = veh.gravity_m_s2
+    if veh.uses_road_load_coefficients:
+        rl_a, rl_b, rl_c = veh.road_load_a_n, veh.road_load_b_n_s_m, veh.road_load_c_n_s2_m2
+    else:
+        rl_a, rl_b = m * g * veh.rolling_resistance_coefficient, 0.0
+        rl_c = 0.5 * veh.air_density_kg_m3 * veh.drag_coefficient * veh.frontal_area_m2
+    grade = np.broadcast_to(np.asarray(cycle.grade_rad, dtype=float), t_ref.shape)
+    grade_force = (m * g * np.sin(grade)).tolist()
+    if veh.uses_road_load_coefficients or not np.any(grade):
+        pass
+
+    def resistance_n(v: float, k: int) -> float:
+        f = rl_c * v * v + grade_force[k]
+        if v > 1e-6:
+            f += rl_a + rl_b * v
+        return f
+
+    kp_drv = m / cfg.driver_time_constant_s
+    ki_drv = kp_drv / cfg.driver_integral_time_s
+    tt_drv = cfg.driver_tracking_time_s
+    J_veh = gb.vehicle_inertia_kg_m2
+    w_to_v = r / fd
+
+    eng_tmax = _tabulate(eng.max_torque_nm, 0.0, eng.max_speed_rad_s, 1.0)
+    w_min_on, w_max_e = eng.min_speed_on_rad_s, eng.max_speed_rad_s
+    mg_lim = [(mg.max_torque_nm_abs, mg.max_power_w, mg.min_speed_rad_s, mg.max_speed_rad_s) for mg in mgs_models]
+
+    def mg_bound(i: int, w: float) -> float:
+        tabs, pmax, wlo, whi = mg_lim[i]
+        aw = abs(w)
+        if aw * tabs > pmax:
+            return pmax / aw
+        return tabs
+
+    # policy modes -> gear states; feasibility of the tied speeds
+    modes = [(gb.state(c), on) for c, on in policy.modes]
+    ev_order = sorted(range(len(modes)), key=lambda i: (modes[i][1], i))
+
+    def feasible(i: int, w_out: float) -> bool:
+        st, on = modes[i]
+        for c in (ENG, MG1, MG2):
+            ratio = st.tied_ratio[c]
+            if ratio is None or st.locked[c]:
+                continue
+            w = ratio * w_out
+            if c == ENG:
+                if on and not (w_min_on <= w <= w_max_e):
+                    return False
+                if w > w_max_e:
+                    return False
+            else:
+                lo, hi = mg_lim[c - MG1][2], mg_lim[c - MG1][3]
+                if not (lo <= w <= hi):
+                    return False
+        return True
+
+    # --- state
+    state = gb.state(modes[0][0].clutches) if modes else gb.state(())
+    xi = np.zeros(state.n_free)
+    target = state
+    syncing: tuple = ()
+    sync_t0 = 0.0
+    last_request_t = -1e9
+    mode_idx = 0
+    w_eng_ref = 0.0
+    eng_int = 0.0
+    drv_int = 0.0
+    soc = float(pt.initial_soc)
+    soc_seen = soc
+    prev_fuelled = False
+    v_filt, tdem_filt = 0.0, 0.0
+    sup_every = max(1, int(round(cfg.supervisor_period_s / dt)))
+    sp_ = None
+    t_e_cmd = 0.0
+
+    # --- records
+    cols = ["time_s", "ref_speed_m_s", "speed_m_s", "wheel_force_demand_n", "output_torque_demand_nm",
+            "output_torque_nm", "brake_torque_nm", "shortfall_nm", "road_load_torque_nm", "engine_on",
+            "engine_speed_rad_s", "engine_torque_nm", "mg1_speed_rad_s", "mg1_torque_nm", "mg2_speed_rad_s",
+            "mg2_torque_nm", "output_speed_rad_s", "state_code", "request_code", "synchronising",
+            "w_out_end", "w_e_end", "w_1_end", "w_2_end", "ext_torque_nm", "hold_loss_j", "soc_seen"]
+    rec = {c: np.zeros(n_steps) for c in cols}
+    R_ = {c: rec[c] for c in cols}
+    state_codes: dict[str, int] = {}
+    events: list[dict] = []
+    steps_per_chunk = max(1, int(round(cfg.soc_update_s / dt)))
+    batt_power = np.zeros(n_steps)
+    soc_trace = np.zeros(n_steps)
+    chunk_start = 0
+    clutch_loss = 0.0
+
+    def code(label: str) -> int:
+        if label not in state_codes:
+            state_codes[label] = len(state_codes)
+        return state_codes[label]
+
+    def switch(new: GearState, kind: str, t: float, detail: str = "") -> None:
+        nonlocal state, xi, clutch_loss
+        old_nodes = gb.node_speeds(state, xi)
+        ke0 = state.kinetic_energy_j(xi)
+        w_old = state.K @ xi
+        xi_new = gb.projection(state, new) @ xi
+        w_new = new.K @ xi_new
+        ke1 = new.kinetic_energy_j(xi_new)
+        jump_nodes = np.abs(gb.node_speeds(new, xi_new) - old_nodes)
+        loss = ke0 - ke1
+        clutch_loss += loss
+        events.append({
+            "time_s": t, "kind": kind, "from": state.label, "to": new.label, "detail": detail,
+            "max_component_speed_jump_rad_s": float(np.max(np.abs(w_new - w_old))),
+            "max_node_speed_jump_rad_s": float(np.max(jump_nodes)),
+            "vehicle_speed_jump_kmh": float(abs(w_new[OUT] - w_old[OUT]) * w_to_v * KMH),
+            "energy_loss_j": float(loss),
+            "sync_duration_s": float(t - sync_t0) if kind != "release" else 0.0,
+        })
+        state, xi = new, xi_new
+
+    def finish_chunk(end: int) -> None:
+        nonlocal soc, chunk_start, soc_seen
+        if end <= chunk_start:
+            return
+        sl = slice(chunk_start, end)
+        p = np.zeros(end - chunk_start)
+        for i, (mg, wc, tc, we) in enumerate(((mgs_models[0], "mg1_speed_rad_s", "mg1_torque_nm", "w_1_end"),
+                                              (mgs_models[1], "mg2_speed_rad_s", "mg2_torque_nm", "w_2_end"))):
+            w_mid = 0.5 * (rec[wc][sl] + rec[we][sl])
+            p += _mg_electrical(mg, w_mid, rec[tc][sl])
+        batt_power[sl] = p
+        dsoc = np.nan_to_num(bat.soc_change(soc, p, dt))
+        soc_trace[sl] = soc + np.cumsum(dsoc) - dsoc
+        soc = float(soc + dsoc.sum())
+        soc_seen = soc
+        chunk_start = end
+
+    seg_last = len(v_list) - 2
+    for k in range(n_steps):
+        t = t0 + k * dt
+        # ---- reference
+        x = (t - t0) / cyc_dt
+        seg = min(int(x), seg_last)
+        a_ref = a_list[seg]
+        v_ref = v_list[seg] + (x - seg) * a_ref
+        w = state.K @ xi
+        w_out, w_e, w_1, w_2 = float(w[0]), float(w[1]), float(w[2]), float(w[3])
+        v = w_out * w_to_v
+        # ---- driver: PI with feed-forward on the speed error, anti-windup by back-calculation
+        err = v_ref - v
+        f_ff = m * a_ref + resistance_n(v_ref, seg)
+        f_cmd = f_ff + kp_drv * err + drv_int
+        standstill = v_ref <= 1e-6 and v < 0.05
+        if standstill:
+            f_cmd = min(f_cmd, 0.0)
+        t_dem = f_cmd * r / fd / (eta_fd if f_cmd >= 0 else 1.0 / eta_fd)
+        # ---- supervisor
+        alpha = dt / (cfg.supervisor_period_s + dt)
+        v_filt += alpha * (v - v_filt)
+        tdem_filt += alpha * (t_dem - tdem_filt)
+        if k % sup_every == 0:
+            sp_ = policy.setpoint(t, v_filt, tdem_filt, soc_seen)
+        req = sp_.mode
+        if not feasible(req, w_out):
+            req = next((i for i in ev_order if feasible(i, w_out)), mode_idx)
+        req_state, req_on = modes[req]
+        if req_state is not target and not syncing and t - last_request_t >= cfg.min_mode_dwell_s:
+            last_request_t = t
+            target = req_state
+            release = tuple(c for c in state.clutches if c not in target.clutches)
+            if release:
+                switch(gb.state(tuple(c for c in state.clutches if c in target.clutches)), "release", t,
+                       "+".join(release))
+            engage = tuple(c for c in target.clutches if c not in state.clutches)
+            if engage:
+                syncing = engage
+                sync_t0 = t
+        if req_state is target:
+            mode_idx = req
+        if syncing:
+            slips = [abs(float(gb.slip_row(state, c) @ xi)) for c in syncing]
+            if max(slips) < cfg.sync_slip_rad_s:
+                switch(target, "lock", t, "+".join(syncing))
+                syncing = ()
+            elif t - sync_t0 >= cfg.sync_max_s:
+                switch(target, "forced_lock", t, "+".join(syncing))
+                syncing = ()
+            if not syncing:
+                w = state.K @ xi
+                w_out, w_e, w_1, w_2 = float(w[0]), float(w[1]), float(w[2]), float(w[3])
+                v = w_out * w_to_v
+        # ---- engine command
+        # (during synchronisation mode_idx is already the target's: an engine that the target
+        # stops is cut at once, one that it keeps running stays fuelled)
+        engine_on = modes[mode_idx][1] and not state.locked[ENG]
+        fuelled = engine_on and w_min_on <= w_e <= w_max_e and not state.locked[ENG]
+        goal_te = max(sp_.engine_torque_nm, 0.0) if fuelled else 0.0
+        step_te = cfg.engine_torque_rate_nm_s * dt
+        t_e_cmd = min(max(goal_te, t_e_cmd - step_te), t_e_cmd + step_te) if fuelled else 0.0
+        if fuelled:
+            t_e_max = _interp(eng_tmax, w_e)
+            t_e = min(t_e_cmd, t_e_max)
+        else:
+            t_e_max, t_e = 0.0, 0.0
+        # engine speed reference (free engine only)
+        control_engine = state.engine_free and not state.locked[ENG] and (state.active[ENG] or not engine_on)
+        if control_engine:
+            if engine_on:
+                goal = min(max(sp_.engine_speed_rad_s, w_min_on + 5.0), w_max_e - 5.0)
+                ff = sp_.engine_speed_rate_rad_s2
+            else:
+                goal, ff = 0.0, 0.0
+            step = cfg.engine_speed_ramp_rad_s2 * dt
+            if abs(goal - w_eng_ref) > step:
+                w_eng_ref += step if goal > w_eng_ref else -step
+                ff = (step if goal > w_eng_ref else -step) / dt
+            else:
+                w_eng_ref = goal
+            e_w = w_eng_ref - w_e
+            a_eng = ff + cfg.engine_speed_gain_1_s * e_w + cfg.engine_speed_integral_1_s2 * eng_int
+            a_eng = min(max(a_eng, -cfg.engine_accel_max_rad_s2), cfg.engine_accel_max_rad_s2)
+        else:
+            w_eng_ref, e_w, a_eng = w_e, 0.0, 0.0
+        # ---- torque allocation
+        want_mgs = state.n_free >= 3
+        margin = cfg.critical_margin_rad_s
+        critical = (w_e < w_min_on + margin or w_e > w_max_e - margin) if fuelled else w_eng_ref <= 0.0
+        names, Rm, mg_idx, engine_needed = alloc.rows(state, syncing, control_engine, want_mgs, critical)
+        eng_scale = alloc.scale["eng" if critical else "eng_relaxed"]
+        t_road = resistance_n(v, seg) * r / fd
+        stopped = w_out < 1e-3 and t_dem <= 0.0
+        t_pt = 0.0 if stopped else t_dem
+        T = [-t_road, t_e, 0.0, 0.0]
+        bounds_lo = [0.0, 0.0, -mg_bound(0, w_1), -mg_bound(1, w_2)]
+        bounds_hi = [0.0, t_e_max, mg_bound(0, w_1), mg_bound(1, w_2)]
+        u0 = [0.0, t_e, sp_.mg1_torque_nm, sp_.mg2_torque_nm]
+        b = []
+        for name in names:
+            if name == "out":
+                b.append(t_pt)
+            elif name == "eng":
+                b.append(eng_scale * a_eng)
+            elif name.startswith("slip:"):
+                s = float(gb.slip_row(state, name[5:]) @ xi)
+                acc = -s / cfg.sync_time_constant_s
+                b.append(alloc.scale["slip"] * acc)
+            elif name == "mg1":
+                goal = sp_.mg1_speed_rad_s
+                b.append(alloc.scale["mg1"] * (cfg.engine_speed_gain_1_s * (goal - w_1) if goal == goal else 0.0))
+            else:
+                goal = sp_.mg2_speed_rad_s
+                b.append(alloc.scale["mg2"] * (cfg.engine_speed_gain_1_s * (goal - w_2) if goal == goal else 0.0))
+        b = np.array(b)
+        unknowns = list(mg_idx)
+        if fuelled and engine_needed:
+            unknowns.append(ENG)
+        saturated = False
+        brake = 0.0
+        for _pass in range(2):
+            free = list(unknowns)
+            fixed_vals = {}
+            for _it in range(4):
+                key = (state.clutches, syncing, control_engine, want_mgs, critical)
+                uidx, fidx, H, F, L = alloc.solver(key, Rm, tuple(free))
+                Tvec = np.array(T)
+                for i, val in fixed_vals.items():
+                    Tvec[i] = val
+                if len(uidx):
+                    u0v = np.array([u0[i] for i in uidx])
+                    sol = u0v + L @ (b - F @ Tvec[fidx] - H @ u0v)
+                    clipped = False
+                    for j, i in enumerate(uidx):
+                        val = float(sol[j])
+                        if val < bounds_lo[i] - 1e-9 or val > bounds_hi[i] + 1e-9:
+                            fixed_vals[i] = min(max(val, bounds_lo[i]), bounds_hi[i])
+                            clipped = True
+                        else:
+                            Tvec[i] = val
+                    if clipped:
+                        saturated = True
+                        free = [i for i in free if i not in fixed_vals]
+                        continue
+                break
+            T = Tvec.tolist()
+            for i, val in fixed_vals.items():
+                T[i] = val
+            delivered = float(Rm[names.index("out")] @ np.array(T))
+            if _pass == 0 and t_pt < 0.0 and delivered > t_pt + 1e-6:
+                # regeneration limited: the friction brakes take the rest (on the output shaft)
+                brake = t_pt - delivered
+                T = [-t_road + brake, t_e, 0.0, 0.0]
+                b[names.index("out")] = delivered
+                continue
+            break
+        if stopped:
+            brake = min(t_dem, 0.0)
+        Tvec = np.array(T)
+        shortfall = max(t_dem - delivered, 0.0) if not stopped else 0.0
+        # ---- integrate
+        xi_new = xi + dt * (state.Phi @ Tvec)
+        hold = 0.0
+        w_out_new = float(state.K[OUT] @ xi_new)
+        if w_out_new < 0.0:
+            # the brakes hold the vehicle at rest: an impulse on the output node
+            ke0 = state.kinetic_energy_j(xi_new)
+            lam = -w_out_new / state.A_star[OUT, OUT]
+            xi_new = xi_new + lam * state.Phi[:, OUT]
+            hold = ke0 - state.kinetic_energy_j(xi_new)
+        w_new = state.K @ xi_new
+        # ---- controller states
+        if control_engine and not saturated:
+            eng_int += dt * e_w
+        elif not control_engine:
+            eng_int = 0.0
+        f_ach = (delivered + brake) * fd / r if not stopped else f_cmd
+        drv_int += dt * (ki_drv * err + (f_ach - f_cmd) / tt_drv)
+        if standstill:
+            drv_int = min(drv_int, 0.0)
+        # ---- record
+        R_["time_s"][k] = t
+        R_["ref_speed_m_s"][k] = v_ref
+        R_["speed_m_s"][k] = v
+        R_["wheel_force_demand_n"][k] = f_cmd
+        R_["output_torque_demand_nm"][k] = t_dem
+        R_["output_torque_nm"][k] = delivered if not stopped else 0.0
+        R_["brake_torque_nm"][k] = brake
+        R_["shortfall_nm"][k] = shortfall
+        R_["road_load_torque_nm"][k] = t_road
+        R_["engine_on"][k] = fuelled
+        R_["engine_speed_rad_s"][k] = w_e
+        R_["engine_torque_nm"][k] = T[ENG]
+        R_["mg1_speed_rad_s"][k] = w_1
+        R_["mg1_torque_nm"][k] = T[MG1]
+        R_["mg2_speed_rad_s"][k] = w_2
+        R_["mg2_torque_nm"][k] = T[MG2]
+        R_["output_speed_rad_s"][k] = w_out
+        R_["state_code"][k] = code(state.label)
+        R_["request_code"][k] = code(req_state.label)
+        R_["synchronising"][k] = bool(syncing)
+        R_["w_out_end"][k] = w_new[0]
+        R_["w_e_end"][k] = w_new[1]
+        R_["w_1_end"][k] = w_new[2]
+        R_["w_2_end"][k] = w_new[3]
+        R_["ext_torque_nm"][k] = T[OUT]
+        R_["hold_loss_j"][k] = hold
+        R_["soc_seen"][k] = soc_seen
+        xi = xi_new
+        prev_fuelled = fuelled
+        if not np.all(np.isfinite(xi)) or abs(float(xi @ xi)) > 1e12:
+            raise SimulationError(f"simulation diverged at t = {t:.2f} s in clutch state {state.label}")
+        if (k + 1) % steps_per_chunk == 0:
+            finish_chunk(k + 1)
+            if progress is not None:
+                progress((k + 1) / n_steps)
+    finish_chunk(n_steps)
+    return _finish(topology, cycle, policy, pt, cfg, gb, rec, batt_power, soc_trace, soc, state, xi, events,
+                   state_codes, clutch_loss, wall0)
+
+
+def _mg_electrical(mg, speed, torque):
+    """Electrical power [W]; torques are within limits by construction, speeds may leave the map."""
+    p = mg.electrical_power_w(speed, torque)
+    bad = ~np.isfinite(p)
+    if np.any(bad):
+        # outside the speed range (an idling MG overspeeding) or a hair over a limit: clip and evaluate
+        ws = np.clip(speed, mg.min_speed_rad_s, mg.max_speed_rad_s)
+        lim = np.nan_to_num(mg.max_torque_nm(ws))
+        ts = np.clip(torque, -lim, lim)
+        p2 = speed * torque + np.nan_to_num(mg.loss_w(ws, ts))
+        p = np.where(bad, p2, p)
+    return p
+
+
+def _finish(topology, cycle, policy, pt, cfg, gb, rec, batt_power, soc_trace, soc_final, state, xi, events,
+            state_codes, clutch_loss, wall0) -> SimResult:
+    try:
+        from .dp import equivalent_fuel_g
+    except ImportError:  # pragma: no cover - until the DP lands
+        def equivalent_fuel_g(soc0, soc1, battery):
+            return (soc0 - soc1) * battery.capacity_j / (0.35 * 42e6) * 0.75 * 1e3
+
+    dt = cfg.dt_s
+    labels = {v: k for k, v in state_codes.items()}
+    frame = pd.DataFrame({
+        "time_s": rec["time_s"],
+        "ref_speed_m_s": rec["ref_speed_m_s"],
+        "speed_m_s": rec["speed_m_s"],
+        "speed_error_kmh": (rec["speed_m_s"] - rec["ref_speed_m_s"]) * KMH,
+        "output_speed_rad_s": rec["output_speed_rad_s"],
+        "wheel_force_demand_n": rec["wheel_force_demand_n"],
+        "output_torque_demand_nm": rec["output_torque_demand_nm"],
+        "output_torque_nm": rec["output_torque_nm"],
+        "brake_torque_nm": rec["brake_torque_nm"],
+        "shortfall_nm": rec["shortfall_nm"],
+        "road_load_torque_nm": rec["road_load_torque_nm"],
+        "clutch_state": [labels[int(c)] for c in rec["state_code"]],
+        "requested_state": [labels[int(c)] for c in rec["request_code"]],
+        "synchronising": rec["synchronising"].astype(bool),
+        "engine_on": rec["engine_on"].astype(bool),
+        "engine_speed_rad_s": rec["engine_speed_rad_s"],
+        "engine_torque_nm": rec["engine_torque_nm"],
+        "mg1_speed_rad_s": rec["mg1_speed_rad_s"],
+        "mg1_torque_nm": rec["mg1_torque_nm"],
+        "mg2_speed_rad_s": rec["mg2_speed_rad_s"],
+        "mg2_torque_nm": rec["mg2_torque_nm"],
+        "battery_power_w": batt_power,
+        "soc": soc_trace,
+    })
+    types = {}
+    for lab in state_codes:
+        st = gb.state(() if lab == "none" else tuple(lab.split("+")))
+        cls = classify_state(topology, st.clutches)
+        types[(lab, True)] = cls.mode_type
+        types[(lab, False)] = cls.engine_off_type or cls.mode_type
+    frame["mode_type"] = [types[key] for key in zip(frame["clutch_state"], frame["engine_on"])]
+    w_e_mid = 0.5 * (rec["engine_speed_rad_s"] + rec["w_e_end"])
+    fuel = np.nan_to_num(pt.engine.fuel_rate_g_s(np.clip(w_e_mid, 0, pt.engine.max_speed_rad_s),
+                                                 rec["engine_torque_nm"]))
+    fuel = np.where(rec["engine_on"] > 0, fuel, 0.0)
+    frame["fuel_rate_g_s"] = fuel
+    engine_fuel = float(fuel.sum() * dt)
+    equivalent = float(equivalent_fuel_g(pt.initial_soc, soc_final, pt.battery))
+
+    # ---- energy balance (mid-step speeds: exact for the Euler step)
+    mid = {}
+    for name, start, end in (("out", "output_speed_rad_s", "w_out_end"), ("e", "engine_speed_rad_s", "w_e_end"),
+                             ("1", "mg1_speed_rad_s", "w_1_end"), ("2", "mg2_speed_rad_s", "w_2_end")):
+        mid[name] = 0.5 * (rec[start] + rec[end])
+    w_engine = float(np.sum(rec["engine_torque_nm"] * mid["e"]) * dt)
+    w_mg1 = float(np.sum(rec["mg1_torque_nm"] * mid["1"]) * dt)
+    w_mg2 = float(np.sum(rec["mg2_torque_nm"] * mid["2"]) * dt)
+    road = float(np.sum(rec["road_load_torque_nm"] * mid["out"]) * dt)
+    brake_work = float(-np.sum(rec["brake_torque_nm"] * mid["out"]) * dt)
+    hold = float(rec["hold_loss_j"].sum())
+    gb0 = gb.state(state.clutches)
+    ke_final = gb0.kinetic_energy_j(xi)
+    e_batt = float(batt_power.sum() * dt)
+    e_fuel = engine_fuel * 1e-3 * pt.engine.lower_heating_value_j_kg
+    sources = w_engine + w_mg1 + w_mg2
+    sinks = road + brake_work + hold + clutch_loss + ke_final
+    gross = float(np.sum(np.abs(rec["engine_torque_nm"] * mid["e"]) + np.abs(rec["mg1_torque_nm"] * mid["1"])
+                         + np.abs(rec["mg2_torque_nm"] * mid["2"])) * dt)
+    energy = {
+        "fuel_j": e_fuel,
+        "engine_work_j": w_engine,
+        "battery_j": e_batt,
+        "mg1_work_j": w_mg1,
+        "mg2_work_j": w_mg2,
+        "mg_losses_j": e_batt - w_mg1 - w_mg2,
+        "road_load_j": road,
+        "friction_brake_j": brake_work + hold,
+        "clutch_loss_j": float(clutch_loss),
+        "kinetic_energy_final_j": ke_final,
+        "residual_j": sources - sinks,
+        "gross_actuator_work_j": gross,
+        "closure": (sources - sinks) / gross if gross > 0 else 0.0,
+    }
+    ev = pd.DataFrame(events, columns=["time_s", "kind", "from", "to", "detail", "max_component_speed_jump_rad_s",
+                                       "max_node_speed_jump_rad_s", "vehicle_speed_jump_kmh", "energy_loss_j",
+                                       "sync_duration_s"])
+    n_clutch = int(sum(len(e["detail"].split("+")) for e in events if e["detail"]))
+    tracking = speed_tracking(frame)
+    dem = frame["output_torque_demand_nm"].to_numpy()
+    achieved = frame["output_torque_nm"].to_numpy() + frame["brake_torque_nm"].to_numpy()
+    moving = (frame["ref_speed_m_s"].to_numpy() > 0) | (frame["speed_m_s"].to_numpy() > 0.05)
+    torque_rms = float(np.sqrt(np.mean((achieved - dem)[moving] ** 2))) if moving.any() else 0.0
+    vs_policy = _torque_vs_policy(frame, policy)
+    pos = np.clip(dem, 0, None) * frame["output_speed_rad_s"].to_numpy()
+    missed = np.clip(dem - achieved, 0, None) * frame["output_speed_rad_s"].to_numpy()
+    summary = {
+        "topology": topology.name,
+        "cycle": getattr(cycle, "name", "cycle"),
+        "policy": policy.kind,
+        "dt_s": dt,
+        **{k: round(v, 6) if isinstance(v, float) else v for k, v in tracking.items()},
+        "torque_tracking_rms_nm": torque_rms,
+        "torque_vs_policy_rms_nm": vs_policy,
+        "engine_fuel_g": engine_fuel,
+        "equivalent_fuel_g": equivalent,
+        "total_fuel_g": engine_fuel + equivalent,
+        "soc_final": soc_final,
+        "clutch_events": n_clutch,
+        "forced_locks": int(sum(1 for e in events if e["kind"] == "forced_lock")),
+        "mode_changes": int(np.count_nonzero(
+            (frame["clutch_state"].to_numpy()[1:] != frame["clutch_state"].to_numpy()[:-1])
+            | (frame["engine_on"].to_numpy()[1:] != frame["engine_on"].to_numpy()[:-1]))),
+        "engine_starts": int(np.count_nonzero(frame["engine_on"].to_numpy()[1:] & ~frame["engine_on"].to_numpy()[:-1])),
+        "max_clutch_speed_jump_rad_s": float(ev["max_component_speed_jump_rad_s"].max()) if len(ev) else 0.0,
+        "max_vehicle_speed_jump_kmh": float(ev["vehicle_speed_jump_kmh"].max()) if len(ev) else 0.0,
+        "wheel_energy_demanded_kj": float(pos.sum() * dt / 1e3),
+        "wheel_energy_missed_kj": float(missed.sum() * dt / 1e3),
+        "energy_balance_closure": energy["closure"],
+        "runtime_s": _time.perf_counter() - wall0,
+    }
+    return SimResult(frame=frame, summary=summary, events=ev, energy=energy)
+
+
+def _torque_vs_policy(frame: pd.DataFrame, policy: Policy) -> float:
+    """RMS difference [N m] between the simulated output torque and the policy's, on the policy's time base."""
+    pf = policy.frame
+    if "output_torque_nm" not in pf:
+        return float("nan")
+    t = frame["time_s"].to_numpy()
+    k = np.clip(((t - pf["time_s"].iloc[0]) / policy._dt).astype(int), 0, len(pf) - 1)
+    ref = pf["output_torque_nm"].to_numpy(dtype=float)[k]
+    if "brake_torque_nm" in pf:
+        ref = ref + np.nan_to_num(pf["brake_torque_nm"].to_numpy(dtype=float)[k])
+    sim = frame["output_torque_nm"].to_numpy() + frame["brake_torque_nm"].to_numpy()
+    ok = np.isfinite(ref)
+    return float(np.sqrt(np.mean((sim[ok] - ref[ok]) ** 2))) if ok.any() else float("nan")
