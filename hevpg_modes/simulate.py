@@ -35,11 +35,14 @@ clutches leaving the state open at once (the speed space grows, no jump);
 clutches entering it first *synchronise*: the state stays the intermediate one
 (old ∩ new) while the MGs drive each slip speed to zero (a slip row with the
 highest priority in the torque allocation, ``ṡ = -s/τ``); the clutch locks
-when every slip is below ``sync_slip_rad_s``, or after ``sync_max_s`` at the
-latest.  At lock-up the speeds are projected onto the new state conserving
-generalised momentum (``ξ₊ = G₊⁻¹ N₊ᵀ J N ξ``, the impulsive clutch torque),
-so what jump remains is below the slip threshold and its energy loss is
-booked as clutch loss.  The output torque during synchronisation comes from
+when every slip is below ``sync_slip_rad_s``.  A synchronisation that has
+not finished after ``sync_max_s`` is abandoned (the state stays the
+intermediate one, the event is logged as ``abort``, and the supervisor may ask
+again): a clutch never locks with a large slip.  At lock-up the speeds are
+projected onto the new state conserving generalised momentum (``ξ₊ = G₊⁻¹
+N₊ᵀ J N ξ``, the impulsive clutch torque), so the jump that remains is of the
+order of the slip threshold and its (tiny) energy loss is booked as clutch
+loss.  The output torque during synchronisation comes from
 whatever is coupled in the intermediate state (MG2 in every preset), which is
 how the torque interruption is filled.
 
@@ -128,23 +131,26 @@ class SimConfig:
     sync_slip_rad_s : float [rad/s]
         Slip below which a synchronising clutch locks.
     sync_time_constant_s : float [s]
-        Slip decay ``ṡ = -s / τ`` during synchronisation.
+        Slip decay ``ṡ = -s / τ`` during synchronisation ...
+    sync_accel_max_rad_s2 : float [rad/s²]
+        ... bounded by this slip acceleration.
     sync_max_s : float [s]
-        Longest synchronisation; then the clutch locks anyway (momentum
-        conserved, the loss booked, the event marked ``forced``).
+        Longest synchronisation; then it is abandoned (never a lock with a
+        large slip).
     min_mode_dwell_s : float [s]
         Shortest time between two clutch-state requests accepted.
     engine_accel_max_rad_s2 : float [rad/s²]
         Bound on the engine acceleration the speed loop asks for.
-    speed_row_weight, slip_row_weight : float
-        Priority of the engine-speed row when it is critical (a fuelled
-        engine within ``critical_margin_rad_s`` of its minimum or maximum
-        speed, or a stopped engine that must not be spun backwards) and of
-        the slip rows, over the output torque (weight 1), when the MGs
-        saturate.
-    relaxed_row_weight : float
-        Weight of the engine-speed row otherwise: below the output torque, so
-        an engine speed change takes longer rather than costing wheel torque.
+    speed_row_weight : float
+        Weight of the engine-speed row when it is critical (a fuelled engine
+        within ``critical_margin_rad_s`` of its minimum or maximum speed, or a
+        stopped engine that must not be spun backwards): above the output
+        torque (weight 1) when the MGs saturate.
+    relaxed_row_weight, slip_row_weight : float
+        Weights of the engine-speed row otherwise and of the slip rows: far
+        below the output torque, so that with saturated MGs an engine speed
+        change or a synchronisation takes longer rather than costing wheel
+        torque (with unsaturated MGs every row is met exactly).
     critical_margin_rad_s : float [rad/s]
     engine_torque_rate_nm_s : float [N m/s]
         Rate limit of the engine torque command.
@@ -168,14 +174,15 @@ class SimConfig:
     engine_accel_max_rad_s2: float = 300.0
     sync_slip_rad_s: float = 0.5
     sync_time_constant_s: float = 0.08
-    sync_max_s: float = 1.0
+    sync_accel_max_rad_s2: float = 400.0
+    sync_max_s: float = 3.0
     min_mode_dwell_s: float = 0.5
     speed_row_weight: float = 10.0
-    relaxed_row_weight: float = 0.5
+    relaxed_row_weight: float = 0.05
     critical_margin_rad_s: float = 25.0
     engine_torque_rate_nm_s: float = 300.0
     supervisor_period_s: float = 0.1
-    slip_row_weight: float = 10.0
+    slip_row_weight: float = 0.05
     soc_update_s: float = 1.0
 
     def __post_init__(self):
@@ -363,7 +370,7 @@ class SimResult:
         Speed tracking, torque tracking, fuel, SoC, clutch events, energy
         balance, runtime (see :meth:`to_dict`).
     events : pandas.DataFrame
-        One row per clutch event (release, lock, forced lock) with the speed
+        One row per clutch event (release, lock, abort) with the speed
         jump and energy loss at that instant.
     energy : dict
         Energy flows over the cycle [J] and the balance closure.
@@ -735,7 +742,11 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
         if not feasible(req, w_out):
             req = next((i for i in ev_order if feasible(i, w_out)), mode_idx)
         req_state, req_on = modes[req]
-        if req_state is not target and not syncing and t - last_request_t >= cfg.min_mode_dwell_s:
+        if req_state is not target and t - last_request_t >= cfg.min_mode_dwell_s:
+            if syncing:
+                # a new request during synchronisation: the running one is abandoned
+                _log_event(events, t, "abort", state, state, "+".join(syncing), sync_t0)
+                syncing = ()
             last_request_t = t
             target = req_state
             release = tuple(c for c in state.clutches if c not in target.clutches)
@@ -754,8 +765,9 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
                 switch(target, "lock", t, "+".join(syncing))
                 syncing = ()
             elif t - sync_t0 >= cfg.sync_max_s:
-                switch(target, "forced_lock", t, "+".join(syncing))
+                _log_event(events, t, "abort", state, state, "+".join(syncing), sync_t0)
                 syncing = ()
+                target = state
             if not syncing:
                 w = state.K @ xi
                 w_out, w_e, w_1, w_2 = float(w[0]), float(w[1]), float(w[2]), float(w[3])
@@ -813,7 +825,8 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
                 b.append(eng_scale * a_eng)
             elif name.startswith("slip:"):
                 s = float(gb.slip_row(state, name[5:]) @ xi)
-                acc = -s / cfg.sync_time_constant_s
+                acc = min(max(-s / cfg.sync_time_constant_s, -cfg.sync_accel_max_rad_s2),
+                          cfg.sync_accel_max_rad_s2)
                 b.append(alloc.scale["slip"] * acc)
             elif name == "mg1":
                 goal = sp_.mg1_speed_rad_s
@@ -928,6 +941,14 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
                    state_codes, clutch_loss, wall0)
 
 
+def _log_event(events, t, kind, old, new, detail, sync_t0):
+    events.append({
+        "time_s": t, "kind": kind, "from": old.label, "to": new.label, "detail": detail,
+        "max_component_speed_jump_rad_s": 0.0, "max_node_speed_jump_rad_s": 0.0,
+        "vehicle_speed_jump_kmh": 0.0, "energy_loss_j": 0.0, "sync_duration_s": float(t - sync_t0),
+    })
+
+
 def _mg_electrical(mg, speed, torque):
     """Electrical power [W]; torques are within limits by construction, speeds may leave the map."""
     p = mg.electrical_power_w(speed, torque)
@@ -984,10 +1005,16 @@ def _finish(topology, cycle, policy, pt, cfg, gb, rec, batt_power, soc_trace, so
         types[(lab, True)] = cls.mode_type
         types[(lab, False)] = cls.engine_off_type or cls.mode_type
     frame["mode_type"] = [types[key] for key in zip(frame["clutch_state"], frame["engine_on"])]
-    w_e_mid = 0.5 * (rec["engine_speed_rad_s"] + rec["w_e_end"])
-    fuel = np.nan_to_num(pt.engine.fuel_rate_g_s(np.clip(w_e_mid, 0, pt.engine.max_speed_rad_s),
-                                                 rec["engine_torque_nm"]))
-    fuel = np.where(rec["engine_on"] > 0, fuel, 0.0)
+    # Fuel at the speed the torque command was clipped at (start of step); the clip again with the
+    # exact full-load curve removes the table's interpolation error (a hair above the curve is NaN).
+    w_e = np.clip(rec["engine_speed_rad_s"], 0.0, pt.engine.max_speed_rad_s)
+    on = rec["engine_on"] > 0
+    t_e = np.minimum(rec["engine_torque_nm"], np.nan_to_num(pt.engine.max_torque_nm(w_e)))
+    fuel = np.where(on, pt.engine.fuel_rate_g_s(w_e, np.where(on, t_e, 0.0)), 0.0)
+    if not np.all(np.isfinite(fuel)):
+        bad = int(np.flatnonzero(~np.isfinite(fuel))[0])
+        raise SimulationError(f"engine operating point outside its map at t = {rec['time_s'][bad]:.2f} s "
+                              f"({w_e[bad]:.1f} rad/s, {t_e[bad]:.1f} N m)")
     frame["fuel_rate_g_s"] = fuel
     engine_fuel = float(fuel.sum() * dt)
     equivalent = float(equivalent_fuel_g(pt.initial_soc, soc_final, pt.battery))
@@ -1029,7 +1056,7 @@ def _finish(topology, cycle, policy, pt, cfg, gb, rec, batt_power, soc_trace, so
     ev = pd.DataFrame(events, columns=["time_s", "kind", "from", "to", "detail", "max_component_speed_jump_rad_s",
                                        "max_node_speed_jump_rad_s", "vehicle_speed_jump_kmh", "energy_loss_j",
                                        "sync_duration_s"])
-    n_clutch = int(sum(len(e["detail"].split("+")) for e in events if e["detail"]))
+    n_clutch = int(sum(len(e["detail"].split("+")) for e in events if e["detail"] and e["kind"] != "abort"))
     tracking = speed_tracking(frame)
     dem = frame["output_torque_demand_nm"].to_numpy()
     achieved = frame["output_torque_nm"].to_numpy() + frame["brake_torque_nm"].to_numpy()
@@ -1051,7 +1078,7 @@ def _finish(topology, cycle, policy, pt, cfg, gb, rec, batt_power, soc_trace, so
         "total_fuel_g": engine_fuel + equivalent,
         "soc_final": soc_final,
         "clutch_events": n_clutch,
-        "forced_locks": int(sum(1 for e in events if e["kind"] == "forced_lock")),
+        "aborted_synchronisations": int(sum(1 for e in events if e["kind"] == "abort")),
         "mode_changes": int(np.count_nonzero(
             (frame["clutch_state"].to_numpy()[1:] != frame["clutch_state"].to_numpy()[:-1])
             | (frame["engine_on"].to_numpy()[1:] != frame["engine_on"].to_numpy()[:-1]))),
