@@ -1,0 +1,52 @@
+"""``hevpg compare``: the DP on several topologies side by side with the thesis's Table 3.3."""
+
+from __future__ import annotations
+
+import argparse
+
+from .common import log, out_dir, print_json
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "compare",
+        help="minimum fuel of the five thesis topologies (or given files) beside the thesis's Table 3.3",
+        description="Runs `hevpg dp` (charge-sustaining, and with the thesis's accounting on the same "
+        "candidates) for each topology and prints one table: totals, saving vs the first topology, the "
+        "thesis's numbers, and the demand each topology cannot meet.",
+    )
+    p.add_argument("--cycle", default="us06", help="bundled cycle name or CSV file (default: us06)")
+    p.add_argument("--topologies", nargs="+", default=None, metavar="T",
+                   help="preset names or files (default: 1PG-1 2PG-1 2PG-2 3PG-1 3PG-2)")
+    p.add_argument("--vehicle", default=None, metavar="FILE", help="vehicle YAML file (default: thesis vehicle)")
+    p.add_argument("--soc-final", default="sustain", choices=("sustain", "free", "thesis"),
+                   help="objective of the main columns (default: sustain)")
+    p.add_argument("--repeat", type=int, default=1, metavar="N", help="drive the cycle N times back to back")
+    p.add_argument("--grid", default="default", choices=("coarse", "default", "fine"))
+    p.add_argument("--workers", type=int, default=None, help="processes (default: up to 2)")
+    p.add_argument("--json", action="store_true", help="print JSON on stdout")
+    p.add_argument("--out", default=None, metavar="DIR", help="write CSV/JSON tables and plots into DIR")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..compare import compare_topologies, format_table, write_compare_outputs
+
+    folder = out_dir(args.out)
+    log("hevpg compare: running the DP on each topology ...")
+    result = compare_topologies(args.topologies, cycle=args.cycle, vehicle=args.vehicle, grid=args.grid,
+                                repeat=args.repeat, primary=args.soc_final, workers=args.workers,
+                                keep_frames=folder is not None)
+    if folder is not None:
+        powertrain = None
+        if args.vehicle:
+            from ..components.params import load_powertrain
+
+            powertrain = load_powertrain(args.vehicle)
+        for path in write_compare_outputs(result, folder, powertrain):
+            log(f"wrote {path}")
+    if args.json:
+        print_json(result.to_dict())
+        return 0
+    print(format_table(result))
+    return 0

@@ -1,0 +1,86 @@
+"""``hevpg dp``: minimum-fuel mode choice and torque split of one topology over a cycle."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from .common import log, out_dir, print_json
+
+_JSON_KEYS = ("topology", "cycle", "soc_final_mode", "grid", "engine_fuel_g", "equivalent_fuel_g",
+              "total_fuel_g", "fuel_l_100km", "soc_initial", "soc_final", "mode_shifts", "engine_starts",
+              "infeasible_steps", "shortfall_steps", "max_shortfall_nm", "missed_wheel_energy_kj",
+              "wheel_energy_kj", "runtime_s")
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "dp",
+        help="globally optimal (on a grid) mode, engine on/off and torque split over a cycle",
+        description="Dynamic programming over SoC and operating mode with Pareto-reduced per-step "
+        "candidates (see docs/dp.md). Prints the totals; --out writes the per-step CSV (the input of "
+        "`hevpg simulate`), the totals as JSON and plots.",
+    )
+    p.add_argument("--topology", required=True, help="preset name (see `hevpg modes --list`) or a YAML/JSON file")
+    p.add_argument("--cycle", default="us06", help="bundled cycle name or CSV file (default: us06)")
+    p.add_argument("--vehicle", default=None, metavar="FILE", help="vehicle YAML file (default: thesis vehicle)")
+    p.add_argument("--soc-final", default="sustain", choices=("sustain", "free", "thesis"),
+                   help="sustain: SoC_end >= SoC_0 (default); free: engine + equivalent fuel of the net SoC "
+                   "drop (thesis accounting); thesis: the thesis's weighted objective")
+    p.add_argument("--soc-target", type=float, default=None, help="with sustain: lower bound on the final SoC")
+    p.add_argument("--repeat", type=int, default=1, metavar="N", help="drive the cycle N times back to back")
+    p.add_argument("--grid", default="default", choices=("coarse", "default", "fine"), help="grid resolution")
+    penalty = p.add_mutually_exclusive_group()
+    penalty.add_argument("--shift-penalty", dest="shift_penalty", action="store_true", default=None,
+                         help="add the thesis's shift penalty (default: only with --soc-final thesis)")
+    penalty.add_argument("--no-shift-penalty", dest="shift_penalty", action="store_false")
+    p.add_argument("--shift-cost", type=float, default=0.0, metavar="G", help="fixed cost per mode change [g]")
+    p.add_argument("--no-pareto", action="store_true", help="DP over every grid point (slow; for checks)")
+    p.add_argument("--strict", action="store_true",
+                   help="fail (exit 2) if any second of the cycle cannot be met as demanded")
+    p.add_argument("--json", action="store_true", help="print the totals as JSON on stdout")
+    p.add_argument("--out", default=None, metavar="DIR", help="write CSV, JSON and plots into DIR")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..components.params import load_powertrain
+    from ..cycles import load_cycle
+    from ..dp import run_dp
+    from ..topology import load_topology
+
+    topology = load_topology(args.topology)
+    cycle = load_cycle(args.cycle)
+    powertrain = load_powertrain(args.vehicle)
+    log(f"hevpg dp: {topology.name} on {cycle.name} x{args.repeat}, {args.soc_final}, grid {args.grid} ...")
+    result = run_dp(topology, cycle, powertrain, soc_final=args.soc_final, grid=args.grid,
+                    soc_target=args.soc_target, shift_penalty=args.shift_penalty, shift_cost_g=args.shift_cost,
+                    reduce=not args.no_pareto, strict=args.strict, repeat=args.repeat)
+    totals = result.totals
+    folder = out_dir(args.out)
+    if folder is not None:
+        from ..plots.dp_plots import plot_dp_result
+
+        stem = f"dp_{topology.name}_{totals['cycle']}_{args.soc_final}"
+        csv = folder / f"{stem}.csv"
+        result.frame.to_csv(csv, index=False)
+        (folder / f"{stem}.json").write_text(json.dumps(totals, indent=2, default=float))
+        files = [csv, folder / f"{stem}.json"] + plot_dp_result(result, folder, powertrain)
+        for path in files:
+            log(f"wrote {path}")
+    if args.json:
+        print_json(totals)
+        return 0
+    print(f"{topology.name} on {totals['cycle']} ({args.soc_final}, grid {totals['grid']}): "
+          f"{totals['distance_km']:.2f} km")
+    for key in _JSON_KEYS[4:]:
+        value = totals[key]
+        print(f"  {key:<24} {value:.4g}" if isinstance(value, float) else f"  {key:<24} {value}")
+    print("  time per mode type [s]  " + ", ".join(f"{k}: {v:g}" for k, v in totals["time_per_mode_type_s"].items()))
+    if totals["infeasible"]:
+        print(f"  demand not met at {len(totals['infeasible'])} step(s) (delivered the most torque available):")
+        for item in totals["infeasible"][:20]:
+            print(f"    t = {item['time_s']:6.0f} s  short {item['shortfall_nm']:6.1f} N m  {item['reason']}")
+        if len(totals["infeasible"]) > 20:
+            print(f"    ... and {len(totals['infeasible']) - 20} more (see --json)")
+    return 0

@@ -1,0 +1,329 @@
+"""Minimum-fuel comparison of several topologies on one cycle (thesis Table 3.3).
+
+Runs :func:`hevpg_modes.dp.run_dp` for each topology twice on the same
+candidate sets: charge-sustaining (``sustain``, SoC_end >= SoC_0) and with the
+thesis's accounting (``free``: engine fuel + equivalent fuel of the net SoC
+drop), and sets the thesis's Table 3.3 numbers beside them.  Topologies that
+cannot follow the cycle are flagged: the wheel energy they miss and an
+estimate of the fuel it would have cost are shown beside their fuel, since
+fuel saved by not accelerating is not a saving.
+
+References
+----------
+.. [1] D. Rajput, PhD thesis, Coventry University, 2023, Table 3.3 and
+   Fig. 3.19.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .data_files import data_path
+
+__all__ = ["THESIS_PRESETS", "thesis_table_3_3", "compare_topologies", "CompareResult", "format_table"]
+
+#: The five layouts of the thesis, in its order.
+THESIS_PRESETS = ("1PG-1", "2PG-1", "2PG-2", "3PG-1", "3PG-2")
+
+
+def thesis_table_3_3() -> dict[str, dict]:
+    """The thesis's Table 3.3 (US06), per topology.
+
+    Returns
+    -------
+    dict
+        ``name -> {"total_fuel_g", "engine_fuel_g", "equivalent_fuel_g",
+        "soc_final"}`` (SoC as a fraction).
+    """
+    path = data_path("thesis", "table_3_3_ems_results.csv")
+    table = pd.read_csv(path)
+    out: dict[str, dict] = {}
+    keys = {"total_fuel": "total_fuel_g", "engine_fuel": "engine_fuel_g",
+            "equivalent_fuel": "equivalent_fuel_g", "final_soc": "soc_final"}
+    for name in [c for c in table.columns if c not in ("quantity", "unit")]:
+        row = {}
+        for _, r in table.iterrows():
+            value = float(r[name])
+            if r["quantity"] == "final_soc" and str(r["unit"]).strip() == "percent":
+                value /= 100.0
+            row[keys.get(r["quantity"], r["quantity"])] = value
+        out[name] = row
+    return out
+
+
+def _topology_name(spec) -> str:
+    from .topology import Topology, load_topology
+
+    if isinstance(spec, Topology):
+        return spec.name
+    return load_topology(spec).name
+
+
+def _one(args) -> dict:
+    """Worker: sustain and free DP of one topology on shared candidates (picklable result)."""
+    spec, cycle, vehicle, grid, repeat, modes_wanted, keep_frames = args
+    from .components.params import load_powertrain
+    from .cycles import load_cycle
+    from .dp import run_dp
+    from .topology import Topology, load_topology
+
+    topology = spec if isinstance(spec, Topology) else load_topology(spec)  # a dict is a topology too
+    powertrain = load_powertrain(vehicle) if vehicle else load_powertrain()
+    cyc = load_cycle(cycle) if isinstance(cycle, str) else cycle
+    if repeat != 1:
+        cyc = cyc.repeat(repeat)
+    out = {"name": topology.name, "runs": {}, "frames": {}}
+    t0 = time.perf_counter()
+    candidates = None
+    for mode in modes_wanted:
+        # thesis needs both Pareto staircases; sustain and free share one set.
+        reuse = candidates if mode != "thesis" else None
+        result = run_dp(topology, cyc, powertrain, soc_final=mode, grid=grid, candidates=reuse)
+        if mode != "thesis":
+            candidates = result.candidates
+        out["runs"][mode] = result.totals
+        if keep_frames:
+            out["frames"][mode] = result.frame
+    out["runtime_s"] = time.perf_counter() - t0
+    return out
+
+
+@dataclass(frozen=True)
+class CompareResult:
+    """Comparison of topologies on one cycle.
+
+    Attributes
+    ----------
+    cycle : str
+    primary : str
+        The ``soc_final`` option of the main columns (``sustain``).
+    results : list of dict
+        Per topology: the ``hevpg dp --json`` object of the primary run plus
+        ``saving_vs_first_pct``, ``thesis`` (Table 3.3 numbers, if any),
+        ``accounting`` (the ``free`` run: the thesis's accounting) and
+        ``missed_energy_fuel_g`` (see :func:`compare_topologies`).
+    frames : dict
+        ``name -> {soc_final -> DataFrame}`` (when kept).
+    runtime_s : float
+    """
+
+    cycle: str
+    primary: str
+    results: list
+    frames: dict = field(repr=False, default_factory=dict)
+    runtime_s: float = 0.0
+
+    def to_dict(self) -> dict:
+        """The ``hevpg compare --json`` object."""
+        return {"cycle": self.cycle, "soc_final": self.primary, "runtime_s": self.runtime_s,
+                "results": self.results}
+
+    def to_frame(self) -> pd.DataFrame:
+        """One row per topology with the main figures."""
+        rows = []
+        for r in self.results:
+            acc = r.get("accounting") or {}
+            th = r.get("thesis") or {}
+            rows.append({
+                "topology": r["topology"],
+                "total_fuel_g": r["total_fuel_g"],
+                "engine_fuel_g": r["engine_fuel_g"],
+                "soc_final": r["soc_final"],
+                "saving_vs_first_pct": r["saving_vs_first_pct"],
+                "accounting_engine_fuel_g": acc.get("engine_fuel_g", np.nan),
+                "accounting_equivalent_fuel_g": acc.get("equivalent_fuel_g", np.nan),
+                "accounting_total_fuel_g": acc.get("total_fuel_g", np.nan),
+                "accounting_soc_final": acc.get("soc_final", np.nan),
+                "accounting_saving_vs_first_pct": acc.get("saving_vs_first_pct", np.nan),
+                "thesis_total_fuel_g": th.get("total_fuel_g", np.nan),
+                "thesis_saving_vs_first_pct": th.get("saving_vs_first_pct", np.nan),
+                "shortfall_steps": r["shortfall_steps"],
+                "max_shortfall_nm": r["max_shortfall_nm"],
+                "missed_wheel_energy_kj": r["missed_wheel_energy_kj"],
+                "missed_energy_fuel_g": r["missed_energy_fuel_g"],
+                "mode_shifts": r["mode_shifts"],
+                "l_100km": r["fuel_l_100km"],
+                "runtime_s": r["runtime_s"],
+            })
+        return pd.DataFrame(rows)
+
+
+def _saving(first: float, value: float) -> float:
+    return float((first - value) / first * 100.0) if first and np.isfinite(first) else float("nan")
+
+
+def compare_topologies(
+    topologies=None,
+    cycle="us06",
+    vehicle=None,
+    grid="default",
+    repeat: int = 1,
+    primary: str = "sustain",
+    accounting: bool = True,
+    workers: int | None = None,
+    keep_frames: bool = True,
+) -> CompareResult:
+    """Run the DP on several topologies and compare them.
+
+    Parameters
+    ----------
+    topologies : sequence of str or Topology, optional
+        Preset names or files; default the five thesis presets that exist.
+    cycle : str or DriveCycle
+    vehicle : path-like, optional
+        Vehicle file (default: the bundled thesis vehicle).
+    grid : str or ControlGrid
+    repeat : int
+        Drive the cycle this many times back to back.
+    primary : {"sustain", "free", "thesis"}
+        The ``soc_final`` option of the main columns.
+    accounting : bool
+        Also run ``free`` (the thesis's accounting) on the same candidates.
+    workers : int, optional
+        Processes (default: up to 2, one per topology at a time).  The result
+        does not depend on it.
+    keep_frames : bool
+        Keep the per-step frames (for plots).
+
+    Returns
+    -------
+    CompareResult
+
+    Notes
+    -----
+    ``saving_vs_first_pct`` is relative to the first topology.  For a
+    topology that cannot follow the cycle, ``missed_energy_fuel_g`` estimates
+    the fuel the missed wheel energy would have cost at that run's own
+    tank-to-wheel ratio (total fuel / positive wheel energy); it is shown
+    beside the fuel, not added to it.
+    """
+    from .cycles import DriveCycle
+    from .topology import preset_names
+
+    start = time.perf_counter()
+    if topologies is None or len(topologies) == 0:
+        available = set(preset_names())
+        topologies = [p for p in THESIS_PRESETS if p in available]
+    topologies = list(topologies)
+    cycle_name = cycle.name if isinstance(cycle, DriveCycle) else str(cycle)
+    modes = [primary] + (["free"] if accounting and primary != "free" else [])
+    from .topology import Topology
+
+    # Topology objects hold mapping proxies (not picklable): send their plain data.
+    specs = [t.to_dict() if isinstance(t, Topology) else t for t in topologies]
+    jobs = [(t, cycle, None if vehicle is None else str(vehicle), grid, repeat, modes, keep_frames) for t in specs]
+    if workers is None:
+        workers = min(2, os.cpu_count() or 1, len(jobs))
+    if workers > 1 and len(jobs) > 1:
+        # Largest topologies (most clutches) first balances two workers.
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            outs = list(pool.map(_one, jobs))
+    else:
+        outs = [_one(j) for j in jobs]
+    thesis = thesis_table_3_3()
+    results, frames = [], {}
+    first = outs[0]["runs"][primary]["total_fuel_g"] if outs else float("nan")
+    first_acc = outs[0]["runs"].get("free", {}).get("total_fuel_g", float("nan")) if outs else float("nan")
+    thesis_first = thesis.get(outs[0]["name"], {}).get("total_fuel_g", float("nan")) if outs else float("nan")
+    for o in outs:
+        main = dict(o["runs"][primary])
+        main["saving_vs_first_pct"] = _saving(first, main["total_fuel_g"])
+        wheel = main["wheel_energy_kj"]
+        main["missed_energy_fuel_g"] = (main["missed_wheel_energy_kj"] / wheel * main["total_fuel_g"]
+                                        if wheel > 0 else 0.0)
+        if "free" in o["runs"] and primary != "free":
+            acc = o["runs"]["free"]
+            main["accounting"] = {
+                "engine_fuel_g": acc["engine_fuel_g"],
+                "equivalent_fuel_g": acc["equivalent_fuel_g"],
+                "total_fuel_g": acc["total_fuel_g"],
+                "soc_final": acc["soc_final"],
+                "mode_shifts": acc["mode_shifts"],
+                "time_per_mode_type_s": acc["time_per_mode_type_s"],
+                "saving_vs_first_pct": _saving(first_acc, acc["total_fuel_g"]),
+            }
+        th = thesis.get(o["name"])
+        if th is not None:
+            main["thesis"] = dict(th, saving_vs_first_pct=_saving(thesis_first, th["total_fuel_g"]))
+        main["runtime_s"] = o["runtime_s"]
+        results.append(main)
+        frames[o["name"]] = o["frames"]
+    return CompareResult(cycle_name if repeat == 1 else f"{cycle_name}x{repeat}", primary, results, frames,
+                         time.perf_counter() - start)
+
+
+def format_table(result: CompareResult) -> str:
+    """The comparison as a text table (what ``hevpg compare`` prints)."""
+    f = result.to_frame()
+    lines = []
+    head = (f"{'topology':<10} {'sustain g':>10} {'save %':>7} │ {'engine g':>8} {'equiv g':>8} {'total g':>8} "
+            f"{'SoC end':>7} {'save %':>7} │ {'thesis g':>8} {'save %':>7} │ {'short s':>7} {'max Nm':>7} "
+            f"{'missed kJ':>9} {'~fuel g':>7} {'shifts':>6}")
+    lines.append(f"Cycle {result.cycle}: minimum fuel by DP ({result.primary} | thesis accounting = free final SoC, "
+                 f"engine + equivalent fuel | thesis Table 3.3 | demand not met)")
+    lines.append(head)
+    lines.append("─" * len(head))
+
+    def num(v, fmt):
+        return format(v, fmt) if v == v else "-"
+
+    for _, r in f.iterrows():
+        flag = "*" if r["shortfall_steps"] > 0 else " "
+        lines.append(
+            f"{r['topology'] + flag:<10} {num(r['total_fuel_g'], '10.1f')} {num(r['saving_vs_first_pct'], '7.2f')} │ "
+            f"{num(r['accounting_engine_fuel_g'], '8.1f')} {num(r['accounting_equivalent_fuel_g'], '8.1f')} "
+            f"{num(r['accounting_total_fuel_g'], '8.1f')} {num(r['accounting_soc_final'], '7.3f')} "
+            f"{num(r['accounting_saving_vs_first_pct'], '7.2f')} │ {num(r['thesis_total_fuel_g'], '8.0f')} "
+            f"{num(r['thesis_saving_vs_first_pct'], '7.2f')} │ {int(r['shortfall_steps']):7d} "
+            f"{num(r['max_shortfall_nm'], '7.1f')} {num(r['missed_wheel_energy_kj'], '9.1f')} "
+            f"{num(r['missed_energy_fuel_g'], '7.1f')} {int(r['mode_shifts']):6d}"
+        )
+    if (f["shortfall_steps"] > 0).any():
+        lines.append("* cannot follow every second of the cycle: it delivers the most torque available there; "
+                     "its fuel does not include the missed wheel energy (~fuel g: what that energy would cost).")
+    lines.append(f"saving vs {f['topology'].iloc[0]} in % (positive = less fuel); runtime {result.runtime_s:.1f} s")
+    return "\n".join(lines)
+
+
+def write_compare_outputs(result: CompareResult, folder, powertrain=None) -> list[Path]:
+    """CSV, JSON and plots of a comparison into ``folder``."""
+    import json
+
+    from .plots.dp_plots import plot_engine_points, plot_fuel_bars, plot_timeline
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    written = []
+    table = folder / f"compare_{result.cycle}.csv"
+    result.to_frame().to_csv(table, index=False)
+    written.append(table)
+    js = folder / f"compare_{result.cycle}.json"
+    js.write_text(json.dumps(result.to_dict(), indent=2, default=float))
+    written.append(js)
+    for name, frames in result.frames.items():
+        for mode, frame in frames.items():
+            p = folder / f"dp_{name}_{result.cycle}_{mode}.csv"
+            frame.to_csv(p, index=False)
+            written.append(p)
+    if result.frames:
+        primary = {n: fr[result.primary] for n, fr in result.frames.items() if result.primary in fr}
+        written.append(plot_timeline(primary, folder / f"timeline_{result.cycle}_{result.primary}.png",
+                                     title=f"{result.cycle}, {result.primary}"))
+        acc = {n: fr["free"] for n, fr in result.frames.items() if "free" in fr}
+        if acc and result.primary != "free":
+            written.append(plot_timeline(acc, folder / f"timeline_{result.cycle}_free.png",
+                                         title=f"{result.cycle}, free final SoC (thesis accounting)"))
+        if powertrain is None:
+            from .components.params import load_powertrain
+
+            powertrain = load_powertrain()
+        written.append(plot_engine_points(primary, powertrain.engine, folder / f"engine_points_{result.cycle}.png"))
+    written.append(plot_fuel_bars(result, folder / f"fuel_bars_{result.cycle}.png"))
+    return written
