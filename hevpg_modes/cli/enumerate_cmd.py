@@ -1,0 +1,187 @@
+"""``hevpg enumerate``: every layout of n PGs and its useful clutch states."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from concurrent.futures import ProcessPoolExecutor
+
+from ..classify import MODE_TYPE_NAMES
+from ..enumerate import (
+    TYPE_SHORT,
+    DesignRequest,
+    EnumerationError,
+    ResultWriter,
+    candidate_name,
+    make_spec,
+    parse_requirements,
+    run_enumeration,
+    save_designs,
+    unique_layouts,
+)
+from .common import Progress, log, print_json
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "enumerate",
+        help="enumerate all layouts of 1-3 PGs and classify every clutch state",
+        description=(
+            "Enumerate the layouts of N planetary gears (engine, MG1, MG2, output on distinct nodes, "
+            "unique up to relabelling the PGs), every distinct clutch state (partition of the nodes "
+            "and ground) of each, and classify them into the 14 mode types. Definitions: "
+            "docs/enumeration.md."
+        ),
+    )
+    p.add_argument("--pgs", type=int, required=True, help="number of planetary gears (1, 2, 3)")
+    share = p.add_mutually_exclusive_group()
+    share.add_argument("--mg2-on-output", action="store_true", help="MG2 shares the output node (required for 1 PG)")
+    share.add_argument("--either-mg-on-output", action="store_true", help="MG1 or MG2 shares the output node")
+    p.add_argument("--links", type=int, default=0, help="exactly K permanent links between PGs (default 0)")
+    p.add_argument("--max-dof", type=int, default=3, help="states with dof > D are infeasible (default 3)")
+    p.add_argument("--max-clutches", type=int, default=None, help="only states with at most C clutches (default: all)")
+    p.add_argument(
+        "--ratio",
+        default=None,
+        help="ring-to-sun ratio, one for all PGs or one per PG, e.g. 2.6 or 2.6,2.63 (default 2.6 for all)",
+    )
+    p.add_argument("--json", action="store_true", help="print JSON on stdout (the summary; with --table/--reach that output)")
+    p.add_argument("--out", default=None, help="write one row per layout x useful state to a .csv or .parquet file (resumable)")
+    p.add_argument("--table", action="store_true", help="print the mode classification table (fewest clutches per type)")
+    p.add_argument("--reach", default=None, help="design filter: mode types to reach, e.g. 'ev,input-split,fixed-gear' or '4,3,2'")
+    p.add_argument("--design-clutches", type=int, default=3, help="with --reach: at most K clutches in the gearbox (default 3)")
+    p.add_argument("--designs-per-layout", type=int, default=1, help="with --reach: designs kept per layout (default 1)")
+    p.add_argument("--save-designs", default=None, help="with --reach: folder for the topology YAML files")
+    p.add_argument("--workers", type=int, default=None, help="worker processes (default: all CPU cores)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    spec = make_spec(
+        args.pgs,
+        mg2_on_output=args.mg2_on_output,
+        either_mg_on_output=args.either_mg_on_output,
+        links=args.links,
+        ratio=args.ratio,
+        max_dof=args.max_dof,
+        max_clutches=args.max_clutches,
+    )
+    design = None
+    if args.reach:
+        if args.design_clutches < 0:
+            raise EnumerationError(f"--design-clutches must be >= 0, got {args.design_clutches}")
+        design = DesignRequest(parse_requirements(args.reach), args.design_clutches, max(1, args.designs_per_layout))
+    elif args.save_designs:
+        raise EnumerationError("--save-designs needs --reach TYPES")
+    writer = ResultWriter(args.out, spec) if args.out else None
+    if writer is not None and writer.done:
+        log(f"resuming {args.out}: {len(writer.done)} layouts already done")
+    workers = args.workers or os.cpu_count() or 1
+    if workers < 1:
+        raise EnumerationError(f"--workers must be >= 1, got {args.workers}")
+    n_unique = len(unique_layouts(spec.n_pgs, spec.share, spec.links))
+    bar = Progress(n_unique, label=f"enumerate {spec.n_pgs} PG", enabled=not args.no_progress)
+    try:
+        if workers > 1:
+            with ProcessPoolExecutor(max_workers=workers) as executor:
+                result = run_enumeration(spec, executor=executor, progress=bar.update, writer=writer, keep_rows=False, design=design)
+        else:
+            result = run_enumeration(spec, progress=bar.update, writer=writer, keep_rows=False, design=design)
+    finally:
+        bar.close()
+    if design is not None:
+        return _print_designs(result, design, args)
+    if args.table:
+        table = result.mode_table()
+        if args.json:
+            print_json(_records(table))
+        else:
+            _print_table(result, table)
+        return 0
+    summary = result.summary()
+    if args.json:
+        print_json(summary)
+    else:
+        _print_summary(result, summary, args)
+    return 0
+
+
+def _records(frame) -> list[dict]:
+    """Rows as plain dicts, <NA> as None (for JSON)."""
+    import pandas as pd
+
+    return [{k: (None if pd.isna(v) else v) for k, v in row.items()} for row in frame.to_dict(orient="records")]
+
+
+def _describe(spec) -> str:
+    share = {"none": "4 distinct nodes", "mg2": "MG2 on the output node", "either": "MG1 or MG2 on the output node"}[spec.share]
+    ratios = sorted({f"{R}/{S}" for R, S in spec.ratios})
+    ratio_text = f"ratio {ratios[0]} for every PG" if len(ratios) == 1 else "ratios " + ", ".join(f"{R}/{S}" for R, S in spec.ratios)
+    extra = f", at most {spec.max_clutches} clutches" if spec.max_clutches is not None else ""
+    return f"{spec.n_pgs} PG(s), {share}, {spec.links} permanent link(s), {ratio_text}, max dof {spec.max_dof}{extra}"
+
+
+def _print_summary(result, summary, args) -> None:
+    print(f"Enumeration: {_describe(result.spec)}")
+    print(f"  labelled layouts   {summary['labelled_layouts']}")
+    print(f"  unique layouts     {summary['unique_layouts']} (up to relabelling the PGs)")
+    print(f"  clutch candidates  {summary['clutch_candidates']} per layout (no permanent links)")
+    st = summary["by_status"]
+    print(f"  states             {summary['states']} distinct partitions: "
+          f"{st['useful']} useful, {st['infeasible']} infeasible, {st['redundant']} redundant")
+    layouts_by_type = result.by_type_layouts()
+    print("\n  type  name                                  useful states  layouts reaching it")
+    for key, count in summary["by_type"].items():
+        name = MODE_TYPE_NAMES.get(int(key), "") if key.isdigit() else "unclassified"
+        print(f"  {key:>4}  {name:<38}{count:>13}  {layouts_by_type.get(key, 0):>19}")
+    if args.out:
+        print(f"\nrows (one per layout x useful state) written to {args.out}")
+
+
+def _print_table(result, table) -> None:
+    import pandas as pd
+
+    print(f"Mode classification table: {_describe(result.spec)}")
+    print("Each cell: fewest engaged clutches reaching the type ('.' = unreachable).")
+    print("Types: " + ", ".join(f"{s}={t}" for t, s in TYPE_SHORT.items()))
+    shown = table.drop(columns=["layout_id"]).copy()
+    for col in TYPE_SHORT.values():
+        shown[col] = [("." if pd.isna(v) else str(int(v))) for v in shown[col]]
+    print(shown.to_string(index=False))
+
+
+def _print_designs(result, design, args) -> int:
+    designs = result.designs()
+    reqs = ["|".join(TYPE_SHORT[t] for t in sorted(r)) for r in design.requirements]
+    paths = save_designs(designs, args.save_designs) if args.save_designs else []
+    if args.json:
+        print_json(
+            {
+                "requirements": [sorted(r) for r in design.requirements],
+                "max_clutches": design.max_clutches,
+                "designs": [
+                    {
+                        "layout": d.layout.label,
+                        "clutches": [candidate_name(c, d.layout.n_pgs) for c in d.clutches],
+                        "states": [{"accepts": sorted(r), "engage": list(s), "mode_type": t} for r, s, t in d.states],
+                        **({"file": str(paths[i])} if paths else {}),
+                    }
+                    for i, d in enumerate(designs)
+                ],
+            }
+        )
+        return 0
+    n_layouts = len({d.layout for d in designs})
+    print(f"Designs reaching {', '.join(reqs)} with at most {design.max_clutches} clutches: "
+          f"{n_layouts} of {len(result.layouts)} unique layouts ({_describe(result.spec)})")
+    for d in designs:
+        print("  " + d.summary())
+    if paths:
+        print(f"\n{len(paths)} topology files written to {args.save_designs} (try: hevpg modes {paths[0]})")
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(0)
