@@ -221,14 +221,41 @@ class TimeTablePolicy(Policy):
     between the rows ``k`` and ``k + 1`` while both are fuelled in the same
     mode, and its slope is returned as the speed-loop feed-forward.  The
     measured speed, demand and SoC are ignored, as in the thesis's soft ECU.
+
+    Parameters
+    ----------
+    frame, topology
+        As :class:`Policy`.
+    start_lead_s : float [s]
+        Engine-start preview: within this time before a row that starts the
+        engine, the table already returns that row's mode and engine speed
+        with zero engine torque, so that the engine has been cranked to its
+        set-point when the row begins (the DP assumes instant starts; a
+        table knows its future).  0 disables it.
     """
 
     kind = "table"
+
+    def __init__(self, frame, topology, start_lead_s: float = 1.0):
+        super().__init__(frame, topology)
+        if not (start_lead_s >= 0):
+            raise PolicyError(f"start_lead_s must be >= 0, got {start_lead_s!r}")
+        self.start_lead_s = float(start_lead_s)
+        on = np.array([self.modes[m][1] for m in self._row_mode], dtype=bool)
+        self._start_row = [-1] * len(on)
+        lead_rows = int(np.ceil(self.start_lead_s / self._dt))
+        for j in np.flatnonzero(on[1:] & ~on[:-1]) + 1:
+            for i in range(max(0, j - lead_rows), j):
+                if not on[i]:
+                    self._start_row[i] = int(j)
 
     def setpoint(self, time_s, speed_m_s=0.0, torque_demand_nm=0.0, soc=0.0) -> SetPoint:
         x = (time_s - self._t0) / self._dt
         n = self._row_mode.size
         k = min(max(int(x), 0), n - 1)
+        j = self._start_row[k]
+        if j >= 0 and (self._time[j] - time_s) <= self.start_lead_s:
+            return self._row_setpoint(j)._replace(engine_torque_nm=0.0)
         if k + 1 < n and self._row_mode[k + 1] == self._row_mode[k]:
             w0, w1 = self._engine_speed[k], self._engine_speed[k + 1]
             frac = min(max(x - k, 0.0), 1.0)

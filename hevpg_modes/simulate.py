@@ -75,6 +75,7 @@ from __future__ import annotations
 
 import math
 import time as _time
+from itertools import product
 from dataclasses import dataclass, field, replace
 from typing import Sequence
 
@@ -151,6 +152,10 @@ class SimConfig:
         below the output torque, so that with saturated MGs an engine speed
         change or a synchronisation takes longer rather than costing wheel
         torque (with unsaturated MGs every row is met exactly).
+    crank_row_weight : float
+        Weight of the engine-speed row while an engine is being cranked: a
+        start must finish (the supervisor wants the engine's torque) but not
+        by taking torque from the wheels, so on a par with the output.
     critical_margin_rad_s : float [rad/s]
     engine_torque_rate_nm_s : float [N m/s]
         Rate limit of the engine torque command.
@@ -179,6 +184,7 @@ class SimConfig:
     min_mode_dwell_s: float = 0.5
     speed_row_weight: float = 10.0
     relaxed_row_weight: float = 0.05
+    crank_row_weight: float = 1.0
     critical_margin_rad_s: float = 25.0
     engine_torque_rate_nm_s: float = 300.0
     supervisor_period_s: float = 0.1
@@ -471,6 +477,7 @@ class _Allocator:
         self.solve_cache: dict = {}
         self.scale = {"eng": inertias["engine"] * config.speed_row_weight,
                       "eng_relaxed": inertias["engine"] * config.relaxed_row_weight,
+                      "eng_crank": inertias["engine"] * config.crank_row_weight,
                       "mg1": inertias["mg1"] * config.speed_row_weight,
                       "mg2": inertias["mg2"] * config.speed_row_weight,
                       "slip": inertias["engine"] * config.slip_row_weight}
@@ -499,7 +506,7 @@ class _Allocator:
         out_t = J_veh * A[OUT] - np.eye(4)[OUT]
         add("out", state.K[OUT], out_t, always=True)
         if want_engine and not state.locked[ENG]:
-            add("eng", state.K[ENG], self.scale["eng" if critical else "eng_relaxed"] * A[ENG])
+            add("eng", state.K[ENG], self.scale[critical] * A[ENG])
         if want_mgs:
             for i, name in ((MG1, "mg1"), (MG2, "mg2")):
                 if state.active[i] and not state.locked[i]:
@@ -807,9 +814,13 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
         # ---- torque allocation
         want_mgs = state.n_free >= 3
         margin = cfg.critical_margin_rad_s
-        critical = (w_e < w_min_on + margin or w_e > w_max_e - margin) if fuelled else w_eng_ref <= 0.0
+        # critical: a fuelled engine near its speed limits, an engine being cranked, an engine held at rest
+        if fuelled:
+            critical = "eng" if (w_e < w_min_on + margin or w_e > w_max_e - margin) else "eng_relaxed"
+        else:
+            critical = "eng" if w_eng_ref <= 0.0 else ("eng_crank" if engine_on else "eng_relaxed")
         names, Rm, mg_idx, engine_needed = alloc.rows(state, syncing, control_engine, want_mgs, critical)
-        eng_scale = alloc.scale["eng" if critical else "eng_relaxed"]
+        eng_scale = alloc.scale[critical]
         t_road = resistance_n(v, seg) * r / fd
         stopped = w_out < 1e-3 and t_dem <= 0.0
         t_pt = 0.0 if stopped else t_dem
@@ -840,34 +851,11 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
             unknowns.append(ENG)
         saturated = False
         brake = 0.0
+        key = (state.clutches, syncing, control_engine, want_mgs, critical)
         for _pass in range(2):
-            free = list(unknowns)
-            fixed_vals = {}
-            for _it in range(4):
-                key = (state.clutches, syncing, control_engine, want_mgs, critical)
-                uidx, fidx, H, F, L = alloc.solver(key, Rm, tuple(free))
-                Tvec = np.array(T)
-                for i, val in fixed_vals.items():
-                    Tvec[i] = val
-                if len(uidx):
-                    u0v = np.array([u0[i] for i in uidx])
-                    sol = u0v + L @ (b - F @ Tvec[fidx] - H @ u0v)
-                    clipped = False
-                    for j, i in enumerate(uidx):
-                        val = float(sol[j])
-                        if val < bounds_lo[i] - 1e-9 or val > bounds_hi[i] + 1e-9:
-                            fixed_vals[i] = min(max(val, bounds_lo[i]), bounds_hi[i])
-                            clipped = True
-                        else:
-                            Tvec[i] = val
-                    if clipped:
-                        saturated = True
-                        free = [i for i in free if i not in fixed_vals]
-                        continue
-                break
+            Tvec, sat = _box_lsq(alloc, key, Rm, b, T, u0, unknowns, bounds_lo, bounds_hi)
+            saturated = saturated or sat
             T = Tvec.tolist()
-            for i, val in fixed_vals.items():
-                T[i] = val
             delivered = float(Rm[names.index("out")] @ np.array(T))
             if _pass == 0 and t_pt < 0.0 and delivered > t_pt + 1e-6:
                 # regeneration limited: the friction brakes take the rest (on the output shaft)
@@ -939,6 +927,46 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
     finish_chunk(n_steps)
     return _finish(topology, cycle, policy, pt, cfg, gb, rec, batt_power, soc_trace, soc, state, xi, events,
                    state_codes, clutch_loss, wall0)
+
+
+def _box_lsq(alloc, key, R, b, T, u0, unknowns, lo, hi):
+    """Bounded weighted least squares ``min |R T - b|²`` over the unknown torques (exact).
+
+    The unconstrained least-norm solution is tried first (the usual case);
+    otherwise every assignment of the unknowns to free / lower / upper bound
+    is solved (at most 3³ = 27 small solves) and the feasible one with the
+    least residual kept, so saturation never flips an actuator to the wrong
+    bound as a greedy clip can.
+    """
+    T = np.array(T, dtype=float)
+
+    def solve(free, fixed):
+        Tv = T.copy()
+        for i, v in fixed.items():
+            Tv[i] = v
+        uidx, fidx, H, F, L = alloc.solver(key, R, tuple(free))
+        if len(uidx):
+            u0v = np.array([min(max(u0[i], lo[i]), hi[i]) for i in uidx])
+            Tv[uidx] = u0v + L @ (b - F @ Tv[fidx] - H @ u0v)
+        return Tv
+
+    Tv = solve(unknowns, {})
+    if all(lo[i] - 1e-9 <= Tv[i] <= hi[i] + 1e-9 for i in unknowns):
+        return Tv, False
+    best = None
+    for combo in product((0, 1, 2), repeat=len(unknowns)):
+        if not any(combo):
+            continue
+        fixed = {i: (lo[i] if c == 1 else hi[i]) for i, c in zip(unknowns, combo) if c}
+        free = [i for i, c in zip(unknowns, combo) if not c]
+        Tv = solve(free, fixed)
+        if any(Tv[i] < lo[i] - 1e-6 or Tv[i] > hi[i] + 1e-6 for i in free):
+            continue
+        res = R @ Tv - b
+        obj = float(res @ res) + 1e-9 * sum((Tv[i] - u0[i]) ** 2 for i in unknowns)
+        if best is None or obj < best[0] - 1e-12:
+            best = (obj, Tv)
+    return best[1], True
 
 
 def _log_event(events, t, kind, old, new, detail, sync_t0):
