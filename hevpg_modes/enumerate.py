@@ -56,9 +56,10 @@ from .classify import MODE_TYPE_NAMES, USEFUL
 from .errors import HevpgError
 from .exact_kinematics import (
     KeyClass,
-    _classify_key_cached,
+    classify_key,
     column_space_key,
     component_inertias,
+    key_class_cache,
     node_speed_rows,
     ratio_pair,
 )
@@ -794,6 +795,7 @@ def classify_layout(
     candidates = clutch_candidates(layout) if candidates is None else tuple(candidates)
     table_names, table_rows = _state_table(layout.base_labels(), candidates, n, spec.max_clutches, spec.ratios)
     inertias = component_inertias(spec.final_drive)
+    cache = key_class_cache(inertias, spec.max_dof)
     o, e, m1, m2 = layout.components
     first_count: dict = {}
     n_useful = n_inf = n_red = 0
@@ -803,8 +805,14 @@ def classify_layout(
     records = []  # (type, clutch indices) of useful and redundant states, for designs
     max_dof = spec.max_dof
     for (text, count, cl), R in zip(table_names, table_rows):
-        key = column_space_key((R[o], R[e], R[m1], R[m2]))
-        kc = _classify_key_cached(key, inertias, max_dof)
+        ro = R[o]
+        if not any(ro):  # output held: vehicle locked, infeasible whatever the rest
+            n_inf += 1
+            continue
+        key = column_space_key((ro, R[e], R[m1], R[m2]))
+        kc = cache.get(key)
+        if kc is None:
+            kc = classify_key(key, inertias, max_dof)
         if kc.status != USEFUL:
             n_inf += 1
             continue

@@ -40,7 +40,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from fractions import Fraction
 from functools import lru_cache
-from math import gcd
+from math import gcd, lcm
 from typing import Mapping, Sequence
 
 from .classify import INFEASIBLE, MODE_TYPE_NAMES, USEFUL, _mode_type
@@ -100,59 +100,81 @@ def rank(rows: Sequence[Sequence[int]]) -> int:
 
 
 def nullspace(rows: Sequence[Sequence[int]], ncols: int) -> list[IntRow]:
-    """Integer basis of ``{x : rows · x = 0}`` (free variables set to 1 in turn).
+    """Integer basis of ``{x : rows · x = 0}``, exact.
+
+    Fraction-free reduction to a row echelon form with zeros above and below
+    each pivot; free variable ``f`` in turn set to the lcm of the pivots
+    (the others to 0), which makes every pivot variable an integer.
 
     Parameters
     ----------
-    rows : sequence of integer or Fraction vectors, each of length ``ncols``
+    rows : sequence of integer vectors, each of length ``ncols``
     ncols : int
 
     Returns
     -------
     list of primitive integer vectors of length ``ncols`` (empty if only 0).
     """
-    m = [[Fraction(x) for x in r] for r in rows]
+    m = [list(r) for r in rows if any(r)]
+    n = len(m)
     pivots: list[int] = []
     r = 0
     for c in range(ncols):
-        if r == len(m):
+        if r == n:
             break
-        p = next((i for i in range(r, len(m)) if m[i][c] != 0), None)
-        if p is None:
+        p = r
+        while p < n and not m[p][c]:
+            p += 1
+        if p == n:
             continue
-        m[r], m[p] = m[p], m[r]
-        pv = m[r][c]
-        m[r] = [x / pv for x in m[r]]
-        for i in range(len(m)):
-            if i != r and m[i][c] != 0:
-                f = m[i][c]
-                m[i] = [a - f * b for a, b in zip(m[i], m[r])]
+        if p != r:
+            m[r], m[p] = m[p], m[r]
+        pr = m[r]
+        pv = pr[c]
+        for i in range(n):
+            if i != r:
+                fi = m[i][c]
+                if fi:
+                    m[i] = list(_primitive([pv * x - fi * y for x, y in zip(m[i], pr)]))
         pivots.append(c)
         r += 1
     basis = []
-    for fc in (c for c in range(ncols) if c not in pivots):
-        v = [Fraction(0)] * ncols
-        v[fc] = Fraction(1)
+    pivot_set = set(pivots)
+    for fc in range(ncols):
+        if fc in pivot_set:
+            continue
+        L = 1
         for i, pc in enumerate(pivots):
-            v[pc] = -m[i][fc]
-        basis.append(_to_int_row(v))
+            if m[i][fc]:
+                L = lcm(L, abs(m[i][pc]))
+        v = [0] * ncols
+        v[fc] = L
+        for i, pc in enumerate(pivots):
+            if m[i][fc]:
+                v[pc] = -m[i][fc] * L // m[i][pc]
+        basis.append(_primitive(v))
     return basis
 
 
-def _solve(G: list[list[Fraction]], b: list[Fraction]) -> list[Fraction]:
-    """Solve the square, invertible system ``G u = b`` exactly."""
-    n = len(G)
-    m = [list(G[i]) + [b[i]] for i in range(n)]
-    for c in range(n):
-        p = next(i for i in range(c, n) if m[i][c] != 0)
-        m[c], m[p] = m[p], m[c]
-        pv = m[c][c]
-        m[c] = [x / pv for x in m[c]]
-        for i in range(n):
-            if i != c and m[i][c] != 0:
-                f = m[i][c]
-                m[i] = [a - f * y for a, y in zip(m[i], m[c])]
-    return [m[i][n] for i in range(n)]
+def _det(M: list[list[int]]) -> int:
+    """Determinant of a square integer matrix (Bareiss, exact)."""
+    n = len(M)
+    if n == 0:
+        return 1
+    a = [list(r) for r in M]
+    sign, prev = 1, 1
+    for k in range(n - 1):
+        if a[k][k] == 0:
+            p = next((i for i in range(k + 1, n) if a[i][k] != 0), None)
+            if p is None:
+                return 0
+            a[k], a[p] = a[p], a[k]
+            sign = -sign
+        for i in range(k + 1, n):
+            for j in range(k + 1, n):
+                a[i][j] = (a[i][j] * a[k][k] - a[i][k] * a[k][j]) // prev
+        prev = a[k][k]
+    return sign * a[n - 1][n - 1]
 
 
 # ---------------------------------------------------------------------------
@@ -221,35 +243,42 @@ def column_space_key(K: Sequence[IntRow]) -> tuple[IntRow, ...]:
     a primitive integer vector with a positive pivot: a canonical form of the
     space of component speed vectors ``(ω_out, ω_e, ω_mg1, ω_mg2)`` the state
     allows, so two states have the same key exactly when their ``K`` are equal
-    up to a change of basis of the free speeds.
+    up to a change of basis of the free speeds.  Fraction-free elimination on
+    Python integers (exact; the entries stay small for 4 columns).
     """
-    f = len(K[0]) if K else 0
-    m = [[K[c][j] for c in range(4)] for j in range(f)]
-    m = [row for row in m if any(row)]
-    pivots: list[int] = []
+    rows = [list(v) for v in zip(*K) if any(v)]
+    n = len(rows)
+    if not n:
+        return ()
+    pivots = []
     r = 0
     for c in range(4):
-        if r == len(m):
-            break
-        p = next((i for i in range(r, len(m)) if m[i][c] != 0), None)
-        if p is None:
+        p = r
+        while p < n and not rows[p][c]:
+            p += 1
+        if p == n:
             continue
-        m[r], m[p] = m[p], m[r]
-        pr = m[r]
+        if p != r:
+            rows[r], rows[p] = rows[p], rows[r]
+        pr = rows[r]
         pv = pr[c]
-        for i in range(len(m)):
+        for i in range(n):
             if i != r:
-                fi = m[i][c]
+                ri = rows[i]
+                fi = ri[c]
                 if fi:
-                    m[i] = list(_primitive([pv * x - fi * y for x, y in zip(m[i], pr)]))
+                    rows[i] = [pv * x - fi * y for x, y in zip(ri, pr)]
         pivots.append(c)
         r += 1
+        if r == n:
+            break
     out = []
     for i in range(r):
-        row = _primitive(m[i])
+        row = rows[i]
+        g = gcd(*row)
         if row[pivots[i]] < 0:
-            row = tuple(-x for x in row)
-        out.append(row)
+            g = -g
+        out.append(tuple(row) if g == 1 else tuple([x // g for x in row]))
     return tuple(out)
 
 
@@ -415,7 +444,12 @@ def classify_key(
     space, so with ``K = Bᵀ`` it is ``Bᵀ G⁻¹ B``, ``G = B J Bᵀ``.  Only its
     output row is needed: ``A*[out, x] = uᵀ b_x`` with ``G u = b_out``.
     """
-    return _classify_key_cached(tuple(tuple(r) for r in key), tuple(inertias or _default_inertias()), int(max_dof))
+    cache = key_class_cache(tuple(inertias or _default_inertias()), int(max_dof))
+    key = tuple(tuple(r) for r in key)
+    kc = cache.get(key)
+    if kc is None:
+        kc = cache[key] = _classify_key(key, tuple(inertias or _default_inertias()), int(max_dof))
+    return kc
 
 
 @lru_cache(maxsize=1)
@@ -423,17 +457,36 @@ def _default_inertias() -> tuple[Fraction, ...]:
     return component_inertias()
 
 
-@lru_cache(maxsize=None)
-def _classify_key_cached(key, inertias, max_dof) -> KeyClass:
+_KEY_CACHES: dict = {}
+
+
+def key_class_cache(inertias: tuple[Fraction, ...], max_dof: int) -> dict:
+    """The per-process dict ``key -> KeyClass`` for these inertias and dof bound.
+
+    Callers in a hot loop fetch it once and use ``dict.get`` (hashing the
+    key only), falling back to :func:`classify_key` on a miss.
+    """
+    return _KEY_CACHES.setdefault((inertias, max_dof), {})
+
+
+def _classify_key(key, inertias, max_dof) -> KeyClass:
     r = len(key)
     V = [tuple(key[i][c] for i in range(r)) for c in range(4)]  # component rows of K = Bᵀ
     locked = tuple(not any(v) for v in V)
     coupled = [False] * 4
     if not locked[_OUT]:
-        G = [[sum(Fraction(key[i][c] * key[j][c]) * inertias[c] for c in range(4)) for j in range(r)] for i in range(r)]
-        u = _solve(G, [Fraction(x) for x in V[_OUT]])
+        # A*[out, x] = b_outᵀ G⁻¹ b_x with G = Σ_c I_c b_c b_cᵀ (positive definite).
+        # Integer weights (inertias times a common denominator) and Cramer's
+        # rule: z = det(G) G⁻¹ b_out, so A*[out, x] ≠ 0  <=>  z · b_x ≠ 0.
+        den = 1
+        for w in inertias:
+            den = lcm(den, w.denominator)
+        weights = [int(w * den) for w in inertias]
+        G = [[sum(weights[c] * key[i][c] * key[j][c] for c in range(4)) for j in range(r)] for i in range(r)]
+        b = V[_OUT]
+        z = [_det([[b[i] if j == col else G[i][j] for j in range(r)] for i in range(r)]) for col in range(r)]
         for c in range(1, 4):
-            coupled[c] = (not locked[c]) and sum(u[i] * V[c][i] for i in range(r)) != 0
+            coupled[c] = (not locked[c]) and sum(z[i] * V[c][i] for i in range(r)) != 0
         coupled[_OUT] = True
 
     def rr(x: str, y: str) -> int:
