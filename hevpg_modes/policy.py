@@ -231,7 +231,8 @@ class TimeTablePolicy(Policy):
         engine, the table already returns that row's mode and engine speed
         with zero engine torque, so that the engine has been cranked to its
         set-point when the row begins (the DP assumes instant starts; a
-        table knows its future).  0 disables it.
+        table knows its future).  Applied only where the clutch state does
+        not change.  0 disables it.
     """
 
     kind = "table"
@@ -244,9 +245,12 @@ class TimeTablePolicy(Policy):
         on = np.array([self.modes[m][1] for m in self._row_mode], dtype=bool)
         self._start_row = [-1] * len(on)
         lead_rows = int(np.ceil(self.start_lead_s / self._dt))
+        clutches = [self.modes[m][0] for m in self._row_mode]
         for j in np.flatnonzero(on[1:] & ~on[:-1]) + 1:
             for i in range(max(0, j - lead_rows), j):
-                if not on[i]:
+                # only within the same clutch state: opening a clutch early (e.g. the engine
+                # brake of a 2EV mode) would take away torque the row counts on
+                if not on[i] and clutches[i] == clutches[j]:
                     self._start_row[i] = int(j)
 
     def setpoint(self, time_s, speed_m_s=0.0, torque_demand_nm=0.0, soc=0.0) -> SetPoint:

@@ -152,6 +152,12 @@ class SimConfig:
         below the output torque, so that with saturated MGs an engine speed
         change or a synchronisation takes longer rather than costing wheel
         torque (with unsaturated MGs every row is met exactly).
+    idle_spin_down_1_s : float [1/s]
+        An MG that idles in the current state is brought to rest with
+        ``ω̇ = -k ω`` (bounded at 100 rad/s²), as an inverter would.
+    engine_rest_band_rad_s : float [rad/s]
+        Below this speed an unfuelled engine's speed row is critical (it is
+        held at rest, or cranked from rest, and never spun backwards).
     crank_row_weight : float
         Weight of the engine-speed row while an engine is being cranked: a
         start must finish (the supervisor wants the engine's torque) but not
@@ -182,13 +188,15 @@ class SimConfig:
     sync_accel_max_rad_s2: float = 400.0
     sync_max_s: float = 3.0
     min_mode_dwell_s: float = 0.5
-    speed_row_weight: float = 10.0
-    relaxed_row_weight: float = 0.05
+    speed_row_weight: float = 1000.0
+    relaxed_row_weight: float = 1e-3
     crank_row_weight: float = 1.0
+    engine_rest_band_rad_s: float = 5.0
+    idle_spin_down_1_s: float = 1.0
     critical_margin_rad_s: float = 25.0
     engine_torque_rate_nm_s: float = 300.0
     supervisor_period_s: float = 0.1
-    slip_row_weight: float = 0.05
+    slip_row_weight: float = 1e-3
     soc_update_s: float = 1.0
 
     def __post_init__(self):
@@ -475,9 +483,11 @@ class _Allocator:
         self.cfg = config
         self.row_cache: dict = {}
         self.solve_cache: dict = {}
+        self.weight_cache: dict = {}
         self.scale = {"eng": inertias["engine"] * config.speed_row_weight,
                       "eng_relaxed": inertias["engine"] * config.relaxed_row_weight,
                       "eng_crank": inertias["engine"] * config.crank_row_weight,
+                      "idle": inertias["mg1"] * config.relaxed_row_weight,
                       "mg1": inertias["mg1"] * config.speed_row_weight,
                       "mg2": inertias["mg2"] * config.speed_row_weight,
                       "slip": inertias["engine"] * config.slip_row_weight}
@@ -511,11 +521,31 @@ class _Allocator:
             for i, name in ((MG1, "mg1"), (MG2, "mg2")):
                 if state.active[i] and not state.locked[i]:
                     add(name, state.K[i], self.scale[name] * A[i])
+        if not sync:
+            # an MG that idles (decoupled, e.g. on a gear with a free carrier) is spun down to
+            # rest by its own inverter instead of coasting wherever the ε-inertia takes it
+            for i, name in ((MG1, "mg1"), (MG2, "mg2")):
+                if not state.active[i] and not state.locked[i]:
+                    add("idle:" + name, state.K[i], self.scale["idle"] * A[i])
         R = np.vstack(t_rows)
         mgs = [i for i in (MG1, MG2) if state.active[i] and not state.locked[i]]
+        # Helpers: MGs that idle in this state (decoupled, e.g. on a gear whose carrier is free
+        # until a clutch locks).  Their torque is set from their own rows only -- the slips while
+        # synchronising, else spinning down -- and then held fixed in the main allocation, so
+        # that the ε-inertia coupling of a free node is never used to push the wheels.
+        helpers = [i for i in (MG1, MG2) if i not in mgs and not state.locked[i]]
+        own = [j for j, n in enumerate(names) if n.startswith("slip:") or n.startswith("idle:")]
+        helper = None
+        if helpers and own:
+            Hh = R[np.ix_(own, helpers)]
+            if np.any(np.abs(Hh) > 1e-9):
+                others = [i for i in range(4) if i not in helpers]
+                helper = (np.array(helpers), np.array(own), np.array(others), np.linalg.pinv(Hh, rcond=1e-8),
+                          R[np.ix_(own, others)])
         rank_mg = _rank(R[:, mgs]) if mgs else 0
         engine_needed = _rank(R[:, mgs + [ENG]]) > rank_mg if not state.locked[ENG] else False
-        hit = (tuple(names), R, tuple(mgs), engine_needed)
+        hit = (tuple(names), R, tuple(mgs), engine_needed, helper)
+        self.weight_cache[key] = np.ones(4)
         self.row_cache[key] = hit
         return hit
 
@@ -529,7 +559,9 @@ class _Allocator:
         H = R[:, u]
         F = R[:, fixed]
         if u:
-            L = H.T @ np.linalg.pinv(H @ H.T, rcond=1e-10)
+            w_inv = 1.0 / self.weight_cache[key][u]
+            HW = H * w_inv[None, :]
+            L = HW.T @ np.linalg.pinv(HW @ H.T, rcond=1e-10)
         else:
             L = np.zeros((0, R.shape[0]))
         hit = (np.array(u, dtype=int), np.array(fixed, dtype=int), H, F, L)
@@ -816,10 +848,14 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
         margin = cfg.critical_margin_rad_s
         # critical: a fuelled engine near its speed limits, an engine being cranked, an engine held at rest
         if fuelled:
-            critical = "eng" if (w_e < w_min_on + margin or w_e > w_max_e - margin) else "eng_relaxed"
+            critical = "eng" if (w_e < w_min_on + margin or w_e > w_max_e - margin) else (
+                "eng_crank" if w_e < w_eng_ref else "eng_relaxed")
+        elif w_e < cfg.engine_rest_band_rad_s and (engine_on or w_eng_ref <= 0.0):
+            # at rest or barely turning: held (or cranked from rest), never spun backwards
+            critical = "eng"
         else:
-            critical = "eng" if w_eng_ref <= 0.0 else ("eng_crank" if engine_on else "eng_relaxed")
-        names, Rm, mg_idx, engine_needed = alloc.rows(state, syncing, control_engine, want_mgs, critical)
+            critical = "eng_crank" if engine_on else "eng_relaxed"
+        names, Rm, mg_idx, engine_needed, helper = alloc.rows(state, syncing, control_engine, want_mgs, critical)
         eng_scale = alloc.scale[critical]
         t_road = resistance_n(v, seg) * r / fd
         stopped = w_out < 1e-3 and t_dem <= 0.0
@@ -839,6 +875,9 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
                 acc = min(max(-s / cfg.sync_time_constant_s, -cfg.sync_accel_max_rad_s2),
                           cfg.sync_accel_max_rad_s2)
                 b.append(alloc.scale["slip"] * acc)
+            elif name.startswith("idle:"):
+                w_idle = w_1 if name == "idle:mg1" else w_2
+                b.append(alloc.scale["idle"] * min(max(-cfg.idle_spin_down_1_s * w_idle, -100.0), 100.0))
             elif name == "mg1":
                 goal = sp_.mg1_speed_rad_s
                 b.append(alloc.scale["mg1"] * (cfg.engine_speed_gain_1_s * (goal - w_1) if goal == goal else 0.0))
@@ -849,6 +888,12 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
         unknowns = list(mg_idx)
         if fuelled and engine_needed:
             unknowns.append(ENG)
+        if helper is not None:
+            h_idx, h_rows, h_others, h_pinv, h_R = helper
+            base = np.array([T[0], t_e, u0[2], u0[3]])[h_others]
+            th = h_pinv @ (b[h_rows] - h_R @ base)
+            for j, i in enumerate(h_idx):
+                T[i] = min(max(float(th[j]), bounds_lo[i]), bounds_hi[i])
         saturated = False
         brake = 0.0
         key = (state.clutches, syncing, control_engine, want_mgs, critical)
