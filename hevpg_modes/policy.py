@@ -189,6 +189,9 @@ class Policy:
         """Set-point for the current instant (see the subclasses)."""
         raise NotImplementedError
 
+    def reset(self) -> None:
+        """Forget any internal state (called at the start of every simulation)."""
+
     def _row_setpoint(self, row: int, rate: float = 0.0, speed: float | None = None) -> SetPoint:
         return SetPoint(
             int(self._row_mode[row]),
@@ -291,19 +294,26 @@ class StateFeedbackPolicy(Policy):
         Number of frame rows that vote in each cell.
     speed_step_m_s, torque_step_nm : float
         Grid steps.
+    soc_points : int
+        Grid points across the frame's SoC range.
+    stay_fraction, confirm_s : float [-, s]
+        Hysteresis (see :meth:`setpoint`).
     """
 
     kind = "feedback"
 
     def __init__(self, frame, topology, speed_scale_m_s: float = 1.5, torque_scale_nm: float = 15.0,
-                 soc_scale: float = 0.05, neighbours: int = 5, speed_step_m_s: float = 0.5,
-                 torque_step_nm: float = 5.0, soc_points: int = 5):
+                 soc_scale: float = 0.05, neighbours: int = 7, speed_step_m_s: float = 0.5,
+                 torque_step_nm: float = 5.0, soc_points: int = 5, stay_fraction: float = 0.25,
+                 confirm_s: float = 0.5):
         super().__init__(frame, topology)
         f = self.frame
         v = f["speed_m_s"].to_numpy(dtype=float)
         T = f["output_torque_demand_nm"].to_numpy(dtype=float)
         soc = f["soc"].to_numpy(dtype=float) if "soc" in f else np.zeros(len(f))
         soc = np.nan_to_num(soc)
+        self.stay_fraction = float(stay_fraction)
+        self.confirm_s = float(confirm_s)
         self._v_grid = np.arange(0.0, np.nanmax(v) + 2 * speed_step_m_s, speed_step_m_s)
         self._T_grid = np.arange(np.floor(np.nanmin(T) / torque_step_nm) * torque_step_nm - torque_step_nm,
                                  np.nanmax(T) + 2 * torque_step_nm, torque_step_nm)
@@ -313,40 +323,59 @@ class StateFeedbackPolicy(Policy):
         V, TT, S = np.meshgrid(self._v_grid, self._T_grid, self._soc_grid, indexing="ij")
         cells = np.column_stack([V.ravel() / speed_scale_m_s, TT.ravel() / torque_scale_nm, S.ravel() / soc_scale])
         samples = np.column_stack([v / speed_scale_m_s, T / torque_scale_nm, soc / soc_scale])
-        ok = np.all(np.isfinite(samples), axis=1)
-        rows = np.flatnonzero(ok)
+        rows = np.flatnonzero(np.all(np.isfinite(samples), axis=1))
         samples = samples[rows]
         k = int(min(neighbours, len(rows)))
-        n_cells = cells.shape[0]
-        mode = np.empty(n_cells, dtype=int)
-        values = np.empty((n_cells, 4))
+        n_cells, n_modes = cells.shape[0], len(self.modes)
+        votes = np.zeros((n_cells, n_modes))
+        values = np.full((n_cells, n_modes, 4), np.nan)
+        winner = np.empty(n_cells, dtype=int)
         table = np.column_stack([self._engine_speed, self._engine_torque, self._mg1_torque, self._mg2_torque])
+        row_mode = self._row_mode[rows]
         chunk = max(1, 2_000_000 // max(len(rows), 1))
         for start in range(0, n_cells, chunk):
             block = cells[start:start + chunk]
             d2 = ((block[:, None, :] - samples[None, :, :]) ** 2).sum(axis=2)
-            nearest = np.argpartition(d2, k - 1, axis=1)[:, :k] if k < len(rows) else np.tile(
-                np.arange(len(rows)), (block.shape[0], 1))
+            if k < len(rows):
+                nearest = np.argpartition(d2, k - 1, axis=1)[:, :k]
+            else:
+                nearest = np.tile(np.arange(len(rows)), (block.shape[0], 1))
             for i, nn in enumerate(nearest):
-                idx = rows[nn]
-                modes = self._row_mode[idx]
-                counts = np.bincount(modes)
-                # ties go to the nearest neighbour's mode
+                c = start + i
+                modes = row_mode[nn]
+                counts = np.bincount(modes, minlength=n_modes)
+                votes[c] = counts / k
                 best = counts.max()
                 order = nn[np.argsort(d2[i, nn])]
-                winner = next(int(self._row_mode[rows[j]]) for j in order if counts[self._row_mode[rows[j]]] == best)
-                same = idx[modes == winner]
-                mode[start + i] = winner
-                values[start + i] = table[same].mean(axis=0)
+                # ties go to the nearest neighbour's mode
+                winner[c] = next(int(row_mode[j]) for j in order if counts[row_mode[j]] == best)
+                for m in np.flatnonzero(counts):
+                    values[c, m] = table[rows[nn[modes == m]]].mean(axis=0)
         shape = V.shape
-        self._mode_grid = mode.reshape(shape).tolist()
-        self._value_grid = values.reshape(shape + (4,)).tolist()
+        self._winner = winner.reshape(shape).tolist()
+        self._votes = votes.reshape(shape + (n_modes,))
+        self._values = values.reshape(shape + (n_modes, 4))
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the mode held (call before a new run)."""
+        self._held = None
+        self._candidate = None
+        self._candidate_since = 0.0
 
     def _index(self, grid, x, step):
         i = int(round((x - grid[0]) / step))
         return min(max(i, 0), grid.size - 1)
 
     def setpoint(self, time_s, speed_m_s, torque_demand_nm, soc) -> SetPoint:
+        """Mode and set-point for the measured state, with hysteresis.
+
+        The mode held so far is kept while at least ``stay_fraction`` of the
+        cell's neighbours use it; another mode must win the vote for
+        ``confirm_s`` before it is adopted.  (A map without memory chatters
+        between modes wherever their regions meet, and every change costs a
+        clutch synchronisation or an engine start.)
+        """
         i = self._index(self._v_grid, speed_m_s, self._steps[0])
         j = self._index(self._T_grid, torque_demand_nm, self._steps[1])
         if self._soc_grid.size > 1:
@@ -354,8 +383,25 @@ class StateFeedbackPolicy(Policy):
                              self._soc_grid.size - 1))
         else:
             ks = 0
-        w, te, t1, t2 = self._value_grid[i][j][ks]
-        return SetPoint(self._mode_grid[i][j][ks], w, 0.0, te, t1, t2, float("nan"), float("nan"))
+        win = self._winner[i][j][ks]
+        held = self._held
+        if held is None:
+            self._held = held = win
+        elif win != held:
+            if self._votes[i, j, ks, held] >= self.stay_fraction:
+                self._candidate = None
+            elif self._candidate != win:
+                self._candidate, self._candidate_since = win, time_s
+            elif time_s - self._candidate_since >= self.confirm_s:
+                self._held = held = win
+                self._candidate = None
+        else:
+            self._candidate = None
+        vals = self._values[i, j, ks, held]
+        if not np.all(np.isfinite(vals)):
+            vals = self._values[i, j, ks, win]
+        w, te, t1, t2 = (float(x) for x in vals)
+        return SetPoint(int(held), w, 0.0, te, t1, t2, float("nan"), float("nan"))
 
 
 def make_policy(frame: pd.DataFrame, topology: Topology, kind: str = "table", **options) -> Policy:

@@ -162,6 +162,9 @@ class SimConfig:
         Weight of the engine-speed row while an engine is being cranked: a
         start must finish (the supervisor wants the engine's torque) but not
         by taking torque from the wheels, so on a par with the output.
+    braking_row_weight : float
+        Weight of the output row while braking: below every other row, since
+        the friction brakes take whatever regeneration does not.
     critical_margin_rad_s : float [rad/s]
     engine_torque_rate_nm_s : float [N m/s]
         Rate limit of the engine torque command.
@@ -194,6 +197,7 @@ class SimConfig:
     engine_rest_band_rad_s: float = 5.0
     idle_spin_down_1_s: float = 1.0
     critical_margin_rad_s: float = 25.0
+    braking_row_weight: float = 1e-4
     engine_torque_rate_nm_s: float = 300.0
     supervisor_period_s: float = 0.1
     slip_row_weight: float = 1e-3
@@ -492,9 +496,10 @@ class _Allocator:
                       "mg2": inertias["mg2"] * config.speed_row_weight,
                       "slip": inertias["engine"] * config.slip_row_weight}
 
-    def rows(self, state: GearState, sync: tuple, want_engine: bool, want_mgs: bool, critical: bool):
+    def rows(self, state: GearState, sync: tuple, want_engine: bool, want_mgs: bool, critical: str,
+             braking: bool):
         """Rows (in torque space, scaled) chosen by priority and rank; cached."""
-        key = (state.clutches, sync, want_engine, want_mgs, critical)
+        key = (state.clutches, sync, want_engine, want_mgs, critical, braking)
         hit = self.row_cache.get(key)
         if hit is not None:
             return hit
@@ -513,7 +518,7 @@ class _Allocator:
             if np.any(np.abs(srow) > 1e-12):
                 add("slip:" + clutch, srow, self.scale["slip"] * (srow @ state.Phi))
         J_veh = self.gb.vehicle_inertia_kg_m2
-        out_t = J_veh * A[OUT] - np.eye(4)[OUT]
+        out_t = (J_veh * A[OUT] - np.eye(4)[OUT]) * (self.cfg.braking_row_weight if braking else 1.0)
         add("out", state.K[OUT], out_t, always=True)
         if want_engine and not state.locked[ENG]:
             add("eng", state.K[ENG], self.scale[critical] * A[ENG])
@@ -691,6 +696,7 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
     v_filt, tdem_filt = 0.0, 0.0
     sup_every = max(1, int(round(cfg.supervisor_period_s / dt)))
     sp_ = None
+    policy.reset()
     t_e_cmd = 0.0
 
     # --- records
@@ -850,16 +856,21 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
         if fuelled:
             critical = "eng" if (w_e < w_min_on + margin or w_e > w_max_e - margin) else (
                 "eng_crank" if w_e < w_eng_ref else "eng_relaxed")
+        elif w_e > w_max_e - margin:
+            critical = "eng"
         elif w_e < cfg.engine_rest_band_rad_s and (engine_on or w_eng_ref <= 0.0):
             # at rest or barely turning: held (or cranked from rest), never spun backwards
             critical = "eng"
         else:
             critical = "eng_crank" if engine_on else "eng_relaxed"
-        names, Rm, mg_idx, engine_needed, helper = alloc.rows(state, syncing, control_engine, want_mgs, critical)
-        eng_scale = alloc.scale[critical]
         t_road = resistance_n(v, seg) * r / fd
         stopped = w_out < 1e-3 and t_dem <= 0.0
         t_pt = 0.0 if stopped else t_dem
+        braking = t_pt < 0.0
+        out_scale = cfg.braking_row_weight if braking else 1.0
+        names, Rm, mg_idx, engine_needed, helper = alloc.rows(state, syncing, control_engine, want_mgs, critical,
+                                                              braking)
+        eng_scale = alloc.scale[critical]
         T = [-t_road, t_e, 0.0, 0.0]
         bounds_lo = [0.0, 0.0, -mg_bound(0, w_1), -mg_bound(1, w_2)]
         bounds_hi = [0.0, t_e_max, mg_bound(0, w_1), mg_bound(1, w_2)]
@@ -867,7 +878,7 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
         b = []
         for name in names:
             if name == "out":
-                b.append(t_pt)
+                b.append(out_scale * t_pt)
             elif name == "eng":
                 b.append(eng_scale * a_eng)
             elif name.startswith("slip:"):
@@ -896,17 +907,18 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
                 T[i] = min(max(float(th[j]), bounds_lo[i]), bounds_hi[i])
         saturated = False
         brake = 0.0
-        key = (state.clutches, syncing, control_engine, want_mgs, critical)
+        key = (state.clutches, syncing, control_engine, want_mgs, critical, braking)
+        i_out = names.index("out")
         for _pass in range(2):
             Tvec, sat = _box_lsq(alloc, key, Rm, b, T, u0, unknowns, bounds_lo, bounds_hi)
             saturated = saturated or sat
             T = Tvec.tolist()
-            delivered = float(Rm[names.index("out")] @ np.array(T))
+            delivered = float(Rm[i_out] @ np.array(T)) / out_scale
             if _pass == 0 and t_pt < 0.0 and delivered > t_pt + 1e-6:
                 # regeneration limited: the friction brakes take the rest (on the output shaft)
                 brake = t_pt - delivered
                 T = [-t_road + brake, t_e, 0.0, 0.0]
-                b[names.index("out")] = delivered
+                b[i_out] = out_scale * delivered
                 continue
             break
         if stopped:
