@@ -236,19 +236,37 @@ class TimeTablePolicy(Policy):
         set-point when the row begins (the DP assumes instant starts; a
         table knows its future).  Applied only where the clutch state does
         not change.  0 disables it.
+    shift_lead_s : float [s]
+        Shift preview: a row that engages a clutch is requested this long
+        before it begins, so that the synchronisation (stopping the engine
+        for an engine brake, bringing a node to speed) is over by then.
+        Releases are not advanced (they are instantaneous and advancing one
+        would take away torque the current row counts on).
     """
 
     kind = "table"
 
-    def __init__(self, frame, topology, start_lead_s: float = 1.0):
+    def __init__(self, frame, topology, start_lead_s: float = 1.0, shift_lead_s: float = 1.5):
         super().__init__(frame, topology)
-        if not (start_lead_s >= 0):
-            raise PolicyError(f"start_lead_s must be >= 0, got {start_lead_s!r}")
+        for name, value in (("start_lead_s", start_lead_s), ("shift_lead_s", shift_lead_s)):
+            if not (value >= 0):
+                raise PolicyError(f"{name} must be >= 0, got {value!r}")
         self.start_lead_s = float(start_lead_s)
+        self.shift_lead_s = float(shift_lead_s)
         on = np.array([self.modes[m][1] for m in self._row_mode], dtype=bool)
         self._start_row = [-1] * len(on)
+        self._shift_row = [-1] * len(on)
         lead_rows = int(np.ceil(self.start_lead_s / self._dt))
         clutches = [self.modes[m][0] for m in self._row_mode]
+        shift_rows = int(np.ceil(self.shift_lead_s / self._dt))
+        for j in range(1, len(on)):
+            if set(clutches[j]) - set(clutches[j - 1]):
+                # a row that engages a clutch: ask for it early, so the synchronisation (an engine
+                # to stop, a node to bring to speed) is done when the row begins
+                for i in range(j - 1, max(-1, j - 1 - shift_rows), -1):
+                    if self._row_mode[i] != self._row_mode[j - 1]:
+                        break
+                    self._shift_row[i] = j
         for j in np.flatnonzero(on[1:] & ~on[:-1]) + 1:
             for i in range(max(0, j - lead_rows), j):
                 # only within the same clutch state: opening a clutch early (e.g. the engine
@@ -260,6 +278,9 @@ class TimeTablePolicy(Policy):
         x = (time_s - self._t0) / self._dt
         n = self._row_mode.size
         k = min(max(int(x), 0), n - 1)
+        j = self._shift_row[k]
+        if j >= 0 and (self._time[j] - time_s) <= self.shift_lead_s:
+            return self._row_setpoint(j)
         j = self._start_row[k]
         if j >= 0 and (self._time[j] - time_s) <= self.start_lead_s:
             return self._row_setpoint(j)._replace(engine_torque_nm=0.0)

@@ -95,8 +95,15 @@ __all__ = [
     "Gearbox",
     "GearState",
     "simulate",
+    "run_simulation",
+    "simulate_all",
+    "format_all_table",
+    "policy_frame",
     "speed_tracking",
+    "thesis_table_4_1",
     "SimulationError",
+    "THESIS_PRESETS",
+    "DEFAULT_DP_SHIFT_COST_G",
 ]
 
 OUT, ENG, MG1, MG2 = 0, 1, 2, 3
@@ -131,6 +138,9 @@ class SimConfig:
         Rate limit of the engine speed reference (engine starts and stops).
     sync_slip_rad_s : float [rad/s]
         Slip below which a synchronising clutch locks.
+    sync_fine_band_rad_s : float [rad/s]
+        Once a slip is this small, its row gets the critical weight: the
+        last approach is precise and never overshoots through zero.
     sync_time_constant_s : float [s]
         Slip decay ``ṡ = -s / τ`` during synchronisation ...
     sync_accel_max_rad_s2 : float [rad/s²]
@@ -187,6 +197,7 @@ class SimConfig:
     engine_speed_ramp_rad_s2: float = 100.0
     engine_accel_max_rad_s2: float = 300.0
     sync_slip_rad_s: float = 0.5
+    sync_fine_band_rad_s: float = 15.0
     sync_time_constant_s: float = 0.08
     sync_accel_max_rad_s2: float = 400.0
     sync_max_s: float = 3.0
@@ -494,12 +505,13 @@ class _Allocator:
                       "idle": inertias["mg1"] * config.relaxed_row_weight,
                       "mg1": inertias["mg1"] * config.speed_row_weight,
                       "mg2": inertias["mg2"] * config.speed_row_weight,
-                      "slip": inertias["engine"] * config.slip_row_weight}
+                      "slip": inertias["engine"] * config.slip_row_weight,
+                      "slip_fine": inertias["engine"] * config.speed_row_weight}
 
     def rows(self, state: GearState, sync: tuple, want_engine: bool, want_mgs: bool, critical: str,
-             braking: bool):
+             braking: bool, fine_sync: bool = False):
         """Rows (in torque space, scaled) chosen by priority and rank; cached."""
-        key = (state.clutches, sync, want_engine, want_mgs, critical, braking)
+        key = (state.clutches, sync, want_engine, want_mgs, critical, braking, fine_sync)
         hit = self.row_cache.get(key)
         if hit is not None:
             return hit
@@ -516,7 +528,7 @@ class _Allocator:
         for clutch in sync:
             srow = self.gb.slip_row(state, clutch)
             if np.any(np.abs(srow) > 1e-12):
-                add("slip:" + clutch, srow, self.scale["slip"] * (srow @ state.Phi))
+                add("slip:" + clutch, srow, self.scale["slip_fine" if fine_sync else "slip"] * (srow @ state.Phi))
         J_veh = self.gb.vehicle_inertia_kg_m2
         out_t = (J_veh * A[OUT] - np.eye(4)[OUT]) * (self.cfg.braking_row_weight if braking else 1.0)
         add("out", state.K[OUT], out_t, always=True)
@@ -694,6 +706,7 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
     soc_seen = soc
     prev_fuelled = False
     v_filt, tdem_filt = 0.0, 0.0
+    prev_slips = None
     sup_every = max(1, int(round(cfg.supervisor_period_s / dt)))
     sp_ = None
     policy.reset()
@@ -801,18 +814,25 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
             engage = tuple(c for c in target.clutches if c not in state.clutches)
             if engage:
                 syncing = engage
+                prev_slips = None
                 sync_t0 = t
         if req_state is target:
             mode_idx = req
         if syncing:
-            slips = [abs(float(gb.slip_row(state, c) @ xi)) for c in syncing]
-            if max(slips) < cfg.sync_slip_rad_s:
+            slips = [float(gb.slip_row(state, c) @ xi) for c in syncing]
+            if prev_slips is None or len(prev_slips) != len(slips):
+                prev_slips = slips
+            # lock when every slip is inside the band, or has just crossed zero close to it (a step
+            # of the integration can jump over the band)
+            if all(abs(sl) < cfg.sync_slip_rad_s or (sl * p <= 0.0 and abs(sl) < 4 * cfg.sync_slip_rad_s)
+                   for sl, p in zip(slips, prev_slips)):
                 switch(target, "lock", t, "+".join(syncing))
                 syncing = ()
             elif t - sync_t0 >= cfg.sync_max_s:
                 _log_event(events, t, "abort", state, state, "+".join(syncing), sync_t0)
                 syncing = ()
                 target = state
+            prev_slips = slips if syncing else None
             if not syncing:
                 w = state.K @ xi
                 w_out, w_e, w_1, w_2 = float(w[0]), float(w[1]), float(w[2]), float(w[3])
@@ -868,8 +888,10 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
         t_pt = 0.0 if stopped else t_dem
         braking = t_pt < 0.0
         out_scale = cfg.braking_row_weight if braking else 1.0
+        # the last approach of a synchronisation is done at high priority (no overshoot through zero)
+        fine_sync = bool(syncing) and prev_slips is not None and min(abs(x) for x in prev_slips) < cfg.sync_fine_band_rad_s
         names, Rm, mg_idx, engine_needed, helper = alloc.rows(state, syncing, control_engine, want_mgs, critical,
-                                                              braking)
+                                                              braking, fine_sync)
         eng_scale = alloc.scale[critical]
         T = [-t_road, t_e, 0.0, 0.0]
         bounds_lo = [0.0, 0.0, -mg_bound(0, w_1), -mg_bound(1, w_2)]
@@ -885,7 +907,7 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
                 s = float(gb.slip_row(state, name[5:]) @ xi)
                 acc = min(max(-s / cfg.sync_time_constant_s, -cfg.sync_accel_max_rad_s2),
                           cfg.sync_accel_max_rad_s2)
-                b.append(alloc.scale["slip"] * acc)
+                b.append(alloc.scale["slip_fine" if fine_sync else "slip"] * acc)
             elif name.startswith("idle:"):
                 w_idle = w_1 if name == "idle:mg1" else w_2
                 b.append(alloc.scale["idle"] * min(max(-cfg.idle_spin_down_1_s * w_idle, -100.0), 100.0))
@@ -907,7 +929,7 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
                 T[i] = min(max(float(th[j]), bounds_lo[i]), bounds_hi[i])
         saturated = False
         brake = 0.0
-        key = (state.clutches, syncing, control_engine, want_mgs, critical, braking)
+        key = (state.clutches, syncing, control_engine, want_mgs, critical, braking, fine_sync)
         i_out = names.index("out")
         for _pass in range(2):
             Tvec, sat = _box_lsq(alloc, key, Rm, b, T, u0, unknowns, bounds_lo, bounds_hi)
@@ -924,7 +946,7 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
         if stopped:
             brake = min(t_dem, 0.0)
         Tvec = np.array(T)
-        shortfall = max(t_dem - delivered, 0.0) if not stopped else 0.0
+        shortfall = max(t_dem - delivered - brake, 0.0) if not stopped else 0.0
         # ---- integrate
         xi_new = xi + dt * (state.Phi @ Tvec)
         hold = 0.0
@@ -1191,3 +1213,166 @@ def _torque_vs_policy(frame: pd.DataFrame, policy: Policy) -> float:
     sim = frame["output_torque_nm"].to_numpy() + frame["brake_torque_nm"].to_numpy()
     ok = np.isfinite(ref)
     return float(np.sqrt(np.mean((sim[ok] - ref[ok]) ** 2))) if ok.any() else float("nan")
+
+
+# ---------------------------------------------------------------------------
+# Convenience: policy from the DP, the five presets beside Table 4.1
+# ---------------------------------------------------------------------------
+
+#: The thesis's five presets, in the order of its tables.
+THESIS_PRESETS = ("1PG-1", "2PG-1", "2PG-2", "3PG-1", "3PG-2")
+#: Fixed cost per change of operating mode given to the DP whose result the
+#: simulation executes [g]: without it the optimum switches mode every second
+#: (e.g. 95 clutch shifts and 52 engine starts on 1PG-1 over US06), which no
+#: clutch synchronisation (~1-2 s) or engine start (~1 s) can follow; with it
+#: the DP's fuel changes by < 0.3% (docs/simulation.md).
+DEFAULT_DP_SHIFT_COST_G = 1.0
+
+
+def policy_frame(topology, cycle, policy="dp", powertrain=None, dp_shift_cost_g: float = DEFAULT_DP_SHIFT_COST_G,
+                 dp_options: dict | None = None):
+    """The policy frame to simulate, and the DP result when it comes from the DP.
+
+    Parameters
+    ----------
+    topology, cycle
+        As :func:`simulate`.
+    policy : {"dp", "rule"}, path, or DataFrame
+        ``"dp"``: run :func:`hevpg_modes.dp.run_dp` (charge-sustaining, with
+        ``dp_shift_cost_g``); ``"rule"``: :func:`hevpg_modes.policy.rule_policy_frame`;
+        a path: a CSV written by ``hevpg dp --out``; a DataFrame: used as is.
+    dp_options : dict, optional
+        More keyword arguments of ``run_dp``.
+
+    Returns
+    -------
+    (pandas.DataFrame, DPResult or None)
+    """
+    from .policy import load_policy_frame, rule_policy_frame
+
+    if isinstance(policy, pd.DataFrame):
+        return policy, None
+    if isinstance(policy, str) and policy == "dp":
+        from .dp import run_dp
+
+        options = {"shift_cost_g": dp_shift_cost_g, **(dp_options or {})}
+        result = run_dp(topology, cycle, powertrain, **options)
+        return result.frame, result
+    if isinstance(policy, str) and policy == "rule":
+        return rule_policy_frame(topology, cycle, powertrain), None
+    return load_policy_frame(policy), None
+
+
+def run_simulation(topology, cycle="us06", policy="dp", supervisor: str = "table", powertrain=None,
+                   config: SimConfig | None = None, dp_shift_cost_g: float = DEFAULT_DP_SHIFT_COST_G,
+                   progress=None):
+    """Load what is named, build the policy, simulate; return ``(SimResult, DPResult or None)``.
+
+    ``topology`` and ``cycle`` may be names (presets, bundled cycles) or
+    objects; ``supervisor`` is ``"table"`` (the thesis's time-indexed table)
+    or ``"feedback"`` (state-feedback map), see :mod:`hevpg_modes.policy`.
+    """
+    from .components.params import load_powertrain
+    from .cycles import load_cycle
+    from .policy import make_policy
+    from .topology import load_topology
+
+    if not isinstance(topology, Topology):
+        topology = load_topology(topology)
+    if isinstance(cycle, str):
+        cycle = load_cycle(cycle)
+    powertrain = powertrain or load_powertrain()
+    frame, dp_result = policy_frame(topology, cycle, policy, powertrain, dp_shift_cost_g)
+    pol = make_policy(frame, topology, supervisor)
+    result = simulate(topology, cycle, pol, powertrain, config, progress=progress)
+    if dp_result is not None:
+        result.summary["dp_total_fuel_g"] = float(dp_result.totals["total_fuel_g"])
+        result.summary["dp_soc_final"] = float(dp_result.totals["soc_final"])
+        result.summary["fuel_vs_dp_percent"] = 100.0 * (
+            result.summary["total_fuel_g"] / dp_result.totals["total_fuel_g"] - 1.0)
+    return result, dp_result
+
+
+def thesis_table_4_1() -> pd.DataFrame:
+    """The thesis's Table 4.1 (software-in-the-loop results), one row per preset."""
+    from .data_files import data_path
+
+    raw = pd.read_csv(data_path("thesis", "table_4_1_sil_results.csv"))
+    table = raw.set_index("quantity").drop(columns=["unit"]).T
+    table.index.name = "topology"
+    return table.astype(float)
+
+
+def simulate_all(cycle="us06", topologies: Sequence[str] | None = None, supervisor: str = "table",
+                 powertrain=None, config: SimConfig | None = None,
+                 dp_shift_cost_g: float = DEFAULT_DP_SHIFT_COST_G, log=None) -> tuple[pd.DataFrame, dict]:
+    """Simulate the presets under their DP policies; one row each beside the DP and Table 4.1.
+
+    Returns
+    -------
+    (pandas.DataFrame, dict)
+        The table, and ``{topology: SimResult}``.  Presets that are not
+        installed are skipped (and logged).
+    """
+    from .topology import preset_names
+
+    names = list(topologies) if topologies else [p for p in THESIS_PRESETS if p in preset_names()]
+    missing = [p for p in THESIS_PRESETS if topologies is None and p not in preset_names()]
+    if missing and log:
+        log(f"presets not installed, skipped: {missing}")
+    thesis = thesis_table_4_1()
+    rows, results = [], {}
+    for name in names:
+        if log:
+            log(f"simulate: {name} ...")
+        res, dp = run_simulation(name, cycle, "dp", supervisor, powertrain, config, dp_shift_cost_g)
+        s = res.summary
+        results[name] = res
+        row = {
+            "topology": name,
+            "speed_rms_kmh": s["speed_rms_kmh"],
+            "speed_max_error_kmh": s["speed_max_error_kmh"],
+            "speed_rms_followable_kmh": s["speed_rms_followable_kmh"],
+            "shortfall_s": s["shortfall_s"],
+            "torque_tracking_rms_nm": s["torque_tracking_rms_nm"],
+            "engine_fuel_g": s["engine_fuel_g"],
+            "equivalent_fuel_g": s["equivalent_fuel_g"],
+            "total_fuel_g": s["total_fuel_g"],
+            "dp_total_fuel_g": s["dp_total_fuel_g"],
+            "fuel_vs_dp_percent": s["fuel_vs_dp_percent"],
+            "soc_final": s["soc_final"],
+            "dp_soc_final": s["dp_soc_final"],
+            "clutch_events": s["clutch_events"],
+            "dp_clutch_shifts": int(dp.totals.get("clutch_shifts", 0)),
+            "runtime_s": s["runtime_s"],
+        }
+        if name in thesis.index:
+            th = thesis.loc[name]
+            row.update({
+                "thesis_total_fuel_g": th["total_fuel"],
+                "thesis_soc_final": th["final_soc"] / 100.0,
+                "thesis_speed_rms_printed": th["speed_tracking_rms"],
+                "thesis_torque_error_nm": th["torque_tracking_error"],
+            })
+        rows.append(row)
+    return pd.DataFrame(rows), results
+
+
+def format_all_table(table: pd.DataFrame) -> str:
+    """Plain-text form of :func:`simulate_all`'s table."""
+    cols = [("topology", "topology", "{}"), ("speed_rms_kmh", "RMS km/h", "{:.2f}"),
+            ("speed_rms_followable_kmh", "RMS foll.", "{:.2f}"), ("speed_max_error_kmh", "max km/h", "{:.1f}"),
+            ("shortfall_s", "short s", "{:.1f}"), ("total_fuel_g", "sim g", "{:.1f}"),
+            ("dp_total_fuel_g", "DP g", "{:.1f}"), ("fuel_vs_dp_percent", "sim-DP %", "{:+.1f}"),
+            ("soc_final", "SoC", "{:.3f}"), ("dp_soc_final", "DP SoC", "{:.3f}"),
+            ("clutch_events", "clutch", "{}"), ("thesis_total_fuel_g", "T4.1 g", "{:.1f}"),
+            ("thesis_soc_final", "T4.1 SoC", "{:.3f}"), ("thesis_speed_rms_printed", "T4.1 RMS*", "{:.2f}")]
+    cols = [c for c in cols if c[0] in table.columns]
+    head = [h for _, h, _ in cols]
+    body = [[(fmt.format(r[k]) if r[k] == r[k] else "-") for k, _, fmt in cols] for _, r in table.iterrows()]
+    widths = [max(len(h), *(len(b[i]) for b in body)) if body else len(h) for i, h in enumerate(head)]
+    lines = ["  ".join(h.rjust(w) for h, w in zip(head, widths))]
+    lines += ["  ".join(c.rjust(w) for c, w in zip(b, widths)) for b in body]
+    lines.append("sim g / DP g: engine + equivalent fuel of the net SoC change (thesis accounting); "
+                 "T4.1: thesis Table 4.1 (*RMS as printed, 'm/s').")
+    return "\n".join(lines)
