@@ -1,0 +1,379 @@
+"""Forward closed-loop simulation (hevpg_modes.simulate, hevpg_modes.policy, hevpg simulate).
+
+Fast tests use the first minutes of US06 with a rule-based policy frame (no
+DP needed); the full-cycle checks of the issue (every preset under its DP
+policy) are marked ``slow``: run them with ``pytest -m slow``.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+import sympy as sp
+
+from hevpg_modes.classify import all_states
+from hevpg_modes.cli import main
+from hevpg_modes.components.params import load_powertrain
+from hevpg_modes.cycles import DriveCycle, load_cycle
+from hevpg_modes.dynamics import state_dynamics
+from hevpg_modes.policy import (
+    POLICY_COLUMNS,
+    PolicyError,
+    StateFeedbackPolicy,
+    TimeTablePolicy,
+    make_policy,
+    rule_policy_frame,
+)
+from hevpg_modes.simulate import (
+    THESIS_PRESETS,
+    Gearbox,
+    SimConfig,
+    SimulationError,
+    run_simulation,
+    simulate,
+    speed_tracking,
+    thesis_table_4_1,
+)
+from hevpg_modes.topology import load_topology, make_topology, preset_names
+
+# A two-gear layout with a free carrier in some states (PG2.C is free until CL1
+# or CL3 engages): exercises synchronisation of a component-free node and an
+# MG that idles.  Not one of the thesis presets.
+TWO_GEAR = {
+    "name": "test-2pg",
+    "gears": [{"name": "PG1", "ring_to_sun": 2.6}, {"name": "PG2", "ring_to_sun": 2.63}],
+    "components": {"engine": "PG1.C", "mg1": "PG1.S", "mg2": "PG2.S", "output": "PG2.R"},
+    "links": [["PG1.R", "PG2.R"]],
+    "clutches": {"CL1": ["PG2.C", "ground"], "CL2": ["PG1.C", "ground"], "CL3": ["PG2.C", "PG1.C"]},
+    "final_drive": 3.95,
+}
+
+
+@pytest.fixture(scope="module")
+def powertrain():
+    return load_powertrain()
+
+
+@pytest.fixture(scope="module")
+def short_cycle():
+    """The first 150 s of US06 (a launch to 110 km/h and back)."""
+    c = load_cycle("us06")
+    return DriveCycle("us06-150s", c.time_s[:151], c.speed_m_s[:151])
+
+
+@pytest.fixture(scope="module")
+def prius():
+    return load_topology("1PG-1")
+
+
+@pytest.fixture(scope="module")
+def rule_frame(prius, short_cycle, powertrain):
+    return rule_policy_frame(prius, short_cycle, powertrain)
+
+
+@pytest.fixture(scope="module")
+def table_run(prius, short_cycle, rule_frame, powertrain):
+    return simulate(prius, short_cycle, TimeTablePolicy(rule_frame, prius), powertrain, SimConfig(dt_s=0.01))
+
+
+# ----------------------------------------------------------------- gearbox model
+@pytest.mark.parametrize("layout", ["1PG-1", "test-2pg"])
+def test_numeric_a_star_equals_the_thesis_route(layout):
+    """The simulation's float A* = K (Nᵀ J N)⁻¹ Kᵀ equals the foundation's A = M A_o Mᵀ route.
+
+    Tolerance 1e-9: float inversion of matrices with entries of order 1-10.
+    """
+    topo = load_topology(layout) if layout == "1PG-1" else make_topology(TWO_GEAR)
+    eps = 0.01
+    gb = Gearbox(topo, eps)
+    for state in all_states(topo):
+        exact = state_dynamics(topo, state, free_node_inertia=sp.Rational(1, 100)).A_star
+        exact = np.array(exact.tolist(), dtype=float)
+        try:
+            numeric = gb.state(state).A_star
+        except SimulationError:
+            assert not np.any(exact), state  # a gearbox locked solid has no dynamics
+            continue
+        np.testing.assert_allclose(numeric, exact, atol=1e-9, err_msg=str(state))
+
+
+def test_lock_up_conserves_momentum_and_release_is_continuous():
+    """Engaging a clutch keeps the generalised momentum N₊ᵀ J ω; opening one changes no speed."""
+    topo = make_topology(TWO_GEAR)
+    gb = Gearbox(topo, 0.01)
+    free = gb.state(())
+    rng = np.random.default_rng(0)
+    xi = rng.normal(size=free.n_free) * 50
+    locked = gb.state(("CL1",))
+    xi_new = gb.projection(free, locked) @ xi
+    w_old = gb.node_speeds(free, xi)
+    w_new = gb.node_speeds(locked, xi_new)
+    np.testing.assert_allclose(locked.node_map.T @ (gb.J * w_new), locked.node_map.T @ (gb.J * w_old), rtol=1e-10)
+    assert locked.kinetic_energy_j(xi_new) <= free.kinetic_energy_j(xi) + 1e-9  # lock-up dissipates
+    back = gb.projection(locked, free) @ xi_new
+    np.testing.assert_allclose(gb.node_speeds(free, back), w_new, atol=1e-9)
+
+
+# ----------------------------------------------------------------- settings and policies
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"dt_s": 0.0}, "dt_s must be a positive number"),
+        ({"dt_s": 0.5}, "too coarse"),
+        ({"sync_slip_rad_s": -1.0}, "sync_slip_rad_s"),
+        ({"dt_s": 0.05, "sync_time_constant_s": 0.05}, "at least 2 dt_s"),
+    ],
+    ids=["zero-dt", "coarse-dt", "negative-slip", "unstable-slip-loop"],
+)
+def test_bad_settings_are_rejected(kwargs, match):
+    with pytest.raises(SimulationError, match=match):
+        SimConfig(**kwargs)
+
+
+def test_policy_frame_errors_name_the_problem(prius, rule_frame):
+    with pytest.raises(PolicyError, match="lacks column"):
+        TimeTablePolicy(rule_frame.drop(columns=["engine_torque_nm"]), prius)
+    bad = rule_frame.copy()
+    bad.loc[3, "clutch_state"] = "CL9"
+    with pytest.raises(PolicyError, match="CL9"):
+        TimeTablePolicy(bad, prius)
+    with pytest.raises(PolicyError, match="unknown policy kind"):
+        make_policy(rule_frame, prius, "lookahead")
+    assert set(POLICY_COLUMNS) <= set(rule_frame.columns)
+
+
+def test_time_table_holds_rows_and_interpolates_engine_speed(prius, rule_frame):
+    pol = TimeTablePolicy(rule_frame, prius, start_lead_s=0.0, shift_lead_s=0.0)
+    on = rule_frame.index[rule_frame["engine_on"] & rule_frame["engine_on"].shift(-1, fill_value=False)]
+    k = int(on[len(on) // 2])
+    sp0 = pol.setpoint(float(rule_frame.time_s[k]) + 0.5)
+    w0, w1 = rule_frame.engine_speed_rad_s[k], rule_frame.engine_speed_rad_s[k + 1]
+    assert sp0.engine_speed_rad_s == pytest.approx(0.5 * (w0 + w1))
+    assert sp0.engine_speed_rate_rad_s2 == pytest.approx(w1 - w0)
+    assert sp0.engine_torque_nm == pytest.approx(rule_frame.engine_torque_nm[k])
+    assert pol.modes[sp0.mode] == ((), True)
+
+
+def test_state_feedback_map_has_hysteresis(prius, rule_frame):
+    pol = StateFeedbackPolicy(rule_frame, prius, confirm_s=0.5)
+    first = pol.setpoint(0.0, 25.0, 60.0, 0.78).mode
+    # a state where another mode wins must persist for confirm_s before it is adopted
+    other = next((v, T) for v in np.arange(0, 30, 1.0) for T in np.arange(-50, 300, 20.0)
+                 if StateFeedbackPolicy(rule_frame, prius).setpoint(0.0, v, T, 0.78).mode != first)
+    pol.setpoint(0.1, *other, 0.78)
+    assert pol.setpoint(0.3, *other, 0.78).mode == first
+    assert pol.setpoint(0.7, *other, 0.78).mode != first
+
+
+# ----------------------------------------------------------------- closed loop, short cycle
+def test_short_run_follows_the_cycle(table_run):
+    """150 s of US06 on 1PG-1 under a rule policy: RMS < 1 km/h over the time the powertrain can follow."""
+    s = table_run.summary
+    assert s["speed_rms_followable_kmh"] < 1.0
+    # the rule switches mode often and each engine start costs torque for ~1 s (measured 0.80)
+    assert s["followable_fraction"] > 0.75
+    assert s["speed_rms_kmh"] < 3.0
+    for key in ("topology", "cycle", "speed_rms_kmh", "speed_max_error_kmh", "engine_fuel_g", "equivalent_fuel_g",
+                "total_fuel_g", "soc_final", "clutch_events", "runtime_s"):
+        assert key in s
+
+
+def test_energy_balance_closes(table_run):
+    """Actuator work = road load + brakes + clutch losses + kinetic energy, within 1% (issue #6).
+
+    (Euler steps with mid-step work make it exact up to round-off.)
+    """
+    e = table_run.energy
+    assert abs(e["closure"]) < 0.01
+    assert abs(e["residual_j"]) < 1e-3 * e["gross_actuator_work_j"]
+    # the electrical side: battery energy = MG shaft work + MG losses (losses are >= 0)
+    assert e["mg_losses_j"] >= 0
+
+
+def test_clutch_changes_are_continuous(table_run):
+    """A clutch event never makes the vehicle speed jump; other speeds jump by at most a few slip bands."""
+    ev = table_run.events
+    locks = ev[ev.kind == "lock"]
+    assert len(locks) > 0
+    assert (ev["vehicle_speed_jump_kmh"] < 0.05).all()
+    assert (ev["max_component_speed_jump_rad_s"] < 4 * 4 * SimConfig().sync_slip_rad_s).all()
+    f = table_run.frame
+    dv = np.abs(np.diff(f["speed_m_s"].to_numpy())) * 3.6
+    # the largest one-step change of vehicle speed is an acceleration, not a jump (< 4 m/s² x dt)
+    assert dv.max() < 4.5 * 3.6 * 0.01
+
+
+def test_fuel_is_accounted_as_the_dp_does(table_run, powertrain):
+    from hevpg_modes.dp import equivalent_fuel_g
+
+    s = table_run.summary
+    f = table_run.frame
+    assert s["engine_fuel_g"] == pytest.approx(f["fuel_rate_g_s"].sum() * 0.01, rel=1e-12)
+    assert s["equivalent_fuel_g"] == pytest.approx(equivalent_fuel_g(powertrain.initial_soc, s["soc_final"],
+                                                                     powertrain.battery))
+    assert s["total_fuel_g"] == pytest.approx(s["engine_fuel_g"] + s["equivalent_fuel_g"])
+
+
+def test_forward_fuel_close_to_the_policy_frame(table_run, rule_frame, powertrain):
+    """The forward fuel is within 5% of the quasi-static fuel of the same (rule) policy."""
+    from hevpg_modes.dp import equivalent_fuel_g
+
+    soc_end = rule_frame["soc"].iloc[-1] + powertrain.battery.soc_change(
+        rule_frame["soc"].iloc[-1], rule_frame["battery_power_w"].iloc[-1], 1.0)
+    policy_total = rule_frame["fuel_rate_g_s"].sum() + equivalent_fuel_g(powertrain.initial_soc, float(soc_end),
+                                                                         powertrain.battery)
+    assert table_run.summary["total_fuel_g"] == pytest.approx(policy_total, rel=0.05)
+
+
+def test_feedback_policy_works_when_the_vehicle_is_behind(prius, short_cycle, rule_frame, powertrain):
+    """The cycle runs 8 s late against the policy: the state-feedback map still follows, the table does not.
+
+    Measured (dt 20 ms): on time, RMS 0.66 (table) and 0.68 km/h (feedback); 8 s late, 2.58 (table)
+    and 0.67 km/h (feedback).
+    """
+    late = np.concatenate([np.zeros(8), short_cycle.speed_m_s[:-8]])
+    cycle = DriveCycle("us06-late", short_cycle.time_s, late)
+    cfg = SimConfig(dt_s=0.02)
+    fb = simulate(prius, cycle, StateFeedbackPolicy(rule_frame, prius), powertrain, cfg)
+    tb = simulate(prius, cycle, TimeTablePolicy(rule_frame, prius), powertrain, cfg)
+    assert fb.summary["speed_rms_kmh"] < 1.0
+    assert fb.summary["speed_rms_kmh"] < 0.5 * tb.summary["speed_rms_kmh"]
+
+
+def test_two_gear_layout_synchronises_a_free_carrier(short_cycle, powertrain):
+    """A layout whose modes pass through a free carrier: every lock happens within the slip band."""
+    topo = make_topology(TWO_GEAR)
+    frame = pd.DataFrame({
+        "time_s": short_cycle.time_s[:-1], "speed_m_s": short_cycle.step_mean_speed_m_s,
+        "output_torque_demand_nm": 0.0, "engine_on": False, "engine_speed_rad_s": 0.0, "engine_torque_nm": 0.0,
+        "mg1_torque_nm": 0.0, "mg2_torque_nm": 0.0,
+        # 2EV with both brakes, then MG2 alone through its reduction (CL1), then back
+        "clutch_state": ["CL1+CL2" if t < 40 or t > 120 else "CL1" if t < 80 else "CL2" for t in
+                         short_cycle.time_s[:-1]],
+    })
+    res = simulate(topo, short_cycle, TimeTablePolicy(frame, topo), powertrain, SimConfig(dt_s=0.02))
+    ev = res.events
+    assert (ev.kind == "lock").sum() >= 1
+    assert (ev["vehicle_speed_jump_kmh"] < 0.05).all()
+    assert res.summary["speed_rms_followable_kmh"] < 1.0
+
+
+def test_speed_tracking_separates_shortfall_episodes():
+    t = np.arange(0, 10, 0.1)
+    err = np.where((t > 3) & (t < 6), 3.0, 0.1)
+    short = np.where((t > 3) & (t < 4), 50.0, 0.0)
+    stats = speed_tracking(pd.DataFrame({"time_s": t, "speed_error_kmh": err, "shortfall_nm": short}))
+    assert stats["speed_rms_followable_kmh"] == pytest.approx(0.1)
+    assert stats["shortfall_s"] == pytest.approx(0.9, abs=0.11)
+    assert stats["speed_rms_kmh"] > 1.0
+
+
+def test_thesis_table_4_1_is_read():
+    table = thesis_table_4_1()
+    assert list(table.index) == list(THESIS_PRESETS)
+    assert table.loc["1PG-1", "total_fuel"] == 589
+
+
+# ----------------------------------------------------------------- CLI
+def test_cli_json_has_the_required_keys(tmp_path, capsys, short_cycle):
+    csv = tmp_path / "short.csv"
+    pd.DataFrame({"time_s": short_cycle.time_s, "speed_m_s": short_cycle.speed_m_s}).iloc[:61].to_csv(csv, index=False)
+    code = main(["simulate", "--topology", "1PG-1", "--cycle", str(csv), "--policy", "rule", "--dt", "0.02",
+                 "--json", "--out", str(tmp_path / "out"), "--no-plots"])
+    assert code == 0
+    data = json.loads(capsys.readouterr().out)
+    for key in ("topology", "cycle", "speed_rms_kmh", "speed_max_error_kmh", "engine_fuel_g", "equivalent_fuel_g",
+                "total_fuel_g", "soc_final", "clutch_events", "runtime_s"):
+        assert key in data
+    written = sorted(p.name for p in (tmp_path / "out").iterdir())
+    assert any(n.endswith("_events.csv") for n in written) and any(n.endswith(".json") for n in written)
+
+
+def test_cli_runs_a_policy_file(tmp_path, capsys, rule_frame, short_cycle):
+    policy = tmp_path / "policy.csv"
+    rule_frame.iloc[:60].to_csv(policy, index=False)
+    csv = tmp_path / "short.csv"
+    pd.DataFrame({"time_s": short_cycle.time_s, "speed_m_s": short_cycle.speed_m_s}).iloc[:61].to_csv(csv, index=False)
+    code = main(["simulate", "--topology", "1PG-1", "--cycle", str(csv), "--policy", str(policy),
+                 "--supervisor", "feedback", "--dt", "0.02"])
+    assert code == 0
+    assert "speed_rms_kmh" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["simulate", "--topology", "nope", "--policy", "rule"], "no preset or file named 'nope'"),
+        (["simulate", "--topology", "1PG-1", "--policy", "/nonexistent.csv"], "policy file not found"),
+    ],
+    ids=["unknown-topology", "missing-policy-file"],
+)
+def test_cli_errors_are_one_line(argv, message, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+
+
+def test_cli_needs_a_topology_or_all():
+    with pytest.raises(SystemExit, match="--topology T or --all"):
+        main(["simulate"])
+
+
+# ----------------------------------------------------------------- the issue's checks, full US06 (slow)
+def _presets():
+    installed = set(preset_names())
+    return [pytest.param(p, marks=pytest.mark.skipif(p not in installed, reason=f"preset {p} not installed"))
+            for p in THESIS_PRESETS]
+
+
+@pytest.fixture(scope="module")
+def dp_runs():
+    cache = {}
+
+    def get(name, supervisor="table"):
+        if (name, supervisor) not in cache:
+            cache[(name, supervisor)] = run_simulation(name, "us06", "dp", supervisor)
+        return cache[(name, supervisor)]
+
+    return get
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("preset", _presets())
+def test_us06_speed_tracking(preset, dp_runs):
+    """Speed RMS < 1 km/h over US06 -- or, where the DP itself reports demand beyond capability
+    (THESIS_FACTS section 8), < 1 km/h over the time the powertrain can follow, with the shortfall
+    accounted for."""
+    res, dp = dp_runs(preset)
+    s = res.summary
+    if dp.totals["shortfall_steps"] == 0:
+        assert s["speed_rms_kmh"] < 1.0
+    else:
+        assert s["speed_rms_followable_kmh"] < 1.0
+        assert s["shortfall_s"] > 0 and s["wheel_energy_missed_kj"] > 0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("preset", _presets())
+def test_us06_energy_balance_and_continuity(preset, dp_runs):
+    res, _ = dp_runs(preset)
+    assert abs(res.energy["closure"]) < 0.01
+    assert (res.events["vehicle_speed_jump_kmh"] < 0.05).all()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("preset", _presets())
+def test_us06_fuel_within_5_percent_of_the_dp(preset, dp_runs):
+    """Forward total fuel (engine + equivalent, thesis accounting) within 5% of the DP's, same policy."""
+    res, dp = dp_runs(preset)
+    assert res.summary["total_fuel_g"] == pytest.approx(dp.totals["total_fuel_g"], rel=0.05)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("preset", _presets())
+def test_us06_feedback_supervisor_follows(preset, dp_runs):
+    res, _ = dp_runs(preset, "feedback")
+    assert res.summary["speed_rms_followable_kmh"] < 1.0
