@@ -113,8 +113,14 @@ class ControlGrid:
     n_brake_engine : int
         The same for engine-on modes (fuel burnt while braking is rarely
         useful; 2 levels: maximum regeneration and zero).
-    n_soc : int
-        SoC grid points over the battery's SoC window.
+    soc_step : float [-]
+        SoC grid spacing (1e-4 of a 27 kWh pack is 9.7 kJ).
+    soc_band : float or None [-]
+        Half-width of the SoC band around the Lagrangian trajectory that the
+        DP grid covers (widened automatically when the solution touches it);
+        None: the whole SoC window.
+    max_soc_rows : int
+        Cap on SoC grid points per step; a wider band coarsens ``soc_step``.
     """
 
     name: str
@@ -123,10 +129,12 @@ class ControlGrid:
     n_torque_2d: int
     n_brake: int
     n_brake_engine: int
-    n_soc: int
+    soc_step: float
+    soc_band: float | None = 0.02
+    max_soc_rows: int = 2400
 
     def refined(self, name: str | None = None) -> "ControlGrid":
-        """The grid with every spacing halved (``n -> 2n - 1``)."""
+        """The grid with every spacing halved (``n -> 2n - 1`` points, half the SoC step)."""
         return ControlGrid(
             name or f"{self.name}/2",
             2 * self.n_speed - 1,
@@ -134,7 +142,9 @@ class ControlGrid:
             2 * self.n_torque_2d - 1,
             2 * self.n_brake - 1,
             max(2 * self.n_brake_engine - 1, 2),
-            2 * self.n_soc - 1,
+            self.soc_step / 2.0,
+            self.soc_band,
+            2 * self.max_soc_rows,
         )
 
     def to_dict(self) -> dict:
@@ -143,8 +153,8 @@ class ControlGrid:
 
 #: Named grids; ``fine`` halves every spacing of ``default``.
 GRIDS: dict[str, ControlGrid] = {
-    "coarse": ControlGrid("coarse", 11, 11, 7, 5, 2, 101),
-    "default": ControlGrid("default", 21, 21, 11, 9, 2, 201),
+    "coarse": ControlGrid("coarse", 11, 11, 7, 5, 2, 4e-4, 0.04),
+    "default": ControlGrid("default", 21, 21, 11, 9, 2, 1e-4, 0.02),
 }
 GRIDS["fine"] = GRIDS["default"].refined("fine")
 
@@ -794,7 +804,9 @@ def _compact(values: dict, keep: np.ndarray, n_rows: int):
     """Gather kept points of each row to the front, padded to the max count."""
     count = keep.sum(axis=1)
     width = max(int(count.max()) if count.size else 0, 1)
-    order = np.argsort(~keep, axis=1, kind="stable")[:, :width]
+    # Kept points first, sorted by battery power (most charging first).
+    key = np.where(keep, values["battery_power_w"], np.inf)
+    order = np.argsort(key, axis=1, kind="stable")[:, :width]
     out = {}
     for name in CANDIDATE_FIELDS:
         arr = np.take_along_axis(values[name], order, axis=1)

@@ -204,11 +204,16 @@ class DPResult:
         The per-step candidate sets the DP optimised over.
     modes : list of OperatingMode
     value : numpy.ndarray
-        Cost-to-go on the SoC grid, shape (n_steps + 1, n_soc, n_modes).
+        Cost-to-go, shape (n_steps + 1, n_soc, n_modes), on the SoC grids.
     soc_grid : numpy.ndarray
+        SoC grid of each step, shape (n_steps + 1, n_rows): ``lower_k + j ds``
+        and, when it falls between rows, ``upper_k`` itself (NaN beyond).
     boundary_soc : numpy.ndarray
         Lower boundary line (lowest SoC from which the constraints can still
         be met), shape (n_steps + 1,).
+    band_lower, band_upper : numpy.ndarray
+        Edges of the SoC grid at each step (the boundary line or the band
+        around the Lagrangian trajectory; the window's top).
     """
 
     frame: pd.DataFrame
@@ -218,6 +223,8 @@ class DPResult:
     value: np.ndarray = field(repr=False)
     soc_grid: np.ndarray = field(repr=False)
     boundary_soc: np.ndarray = field(repr=False)
+    band_lower: np.ndarray = field(repr=False, default=None)
+    band_upper: np.ndarray = field(repr=False, default=None)
 
     def to_frame(self) -> pd.DataFrame:
         """The per-step DataFrame (a copy)."""
@@ -234,111 +241,59 @@ class DPResult:
 
 
 # ------------------------------------------------------------------ DP core
-@dataclass
-class _Step:
-    """Candidates of all modes at one step, flattened (mode-major)."""
-
-    mode: np.ndarray  # (C,) operating-mode index
-    starts: np.ndarray  # (M,) first column of each mode
-    fuel: np.ndarray
-    power: np.ndarray
-    w_e: np.ndarray
-    w_g: np.ndarray
-    clip_ok: np.ndarray  # (C,) overflow above soc_max may be dissipated (braking, engine off)
-    col: np.ndarray  # (C,) column in the mode's candidate array (-1: dummy)
-
-
-def _flatten_steps(cs: CandidateSet) -> list[_Step]:
-    n = cs.n_steps
-    M = len(cs.modes)
-    braking = cs.info.braking
-    steps = []
-    engine_on = np.array([mc.mode.engine_on for mc in cs.modes])
-    for k in range(n):
-        mode_idx, cols, starts = [], [], []
-        pos = 0
-        for mi, mc in enumerate(cs.modes):
-            c = int(mc.count[k])
-            starts.append(pos)
-            if c == 0:
-                mode_idx.append(np.array([mi]))
-                cols.append(np.array([-1]))
-                pos += 1
-            else:
-                mode_idx.append(np.full(c, mi))
-                cols.append(np.arange(c))
-                pos += c
-        mode_arr = np.concatenate(mode_idx)
-        col_arr = np.concatenate(cols)
-        fuel = np.empty(mode_arr.size)
-        power = np.empty(mode_arr.size)
-        w_e = np.empty(mode_arr.size)
-        w_g = np.empty(mode_arr.size)
-        for mi, mc in enumerate(cs.modes):
-            sel = mode_arr == mi
-            c = col_arr[sel]
-            if c[0] < 0:
-                fuel[sel] = np.inf
-                power[sel] = 0.0
-                w_e[sel] = np.nan
-                w_g[sel] = np.nan
-                continue
-            fuel[sel] = mc.data["fuel_rate_g_s"][k, c]
-            power[sel] = mc.data["battery_power_w"][k, c]
-            w_e[sel] = mc.data["engine_speed_rad_s"][k, c]
-            w_g[sel] = mc.data["mg1_speed_rad_s"][k, c]
-        clip_ok = np.full(mode_arr.size, bool(braking[k])) & ~engine_on[mode_arr]
-        steps.append(_Step(mode_arr, np.array(starts), fuel, power, w_e, w_g, clip_ok, col_arr))
-    return steps
-
-
-#: Finite stand-in for an infinite cost-to-go (keeps the interpolation free of inf - inf).
+#: Finite stand-in for an infinite cost-to-go (keeps the arithmetic free of inf - inf).
 BIG = 1e30
 #: Costs above this are infeasible.
 INFEASIBLE_COST = 1e20
+# Landing positions this close to a grid point (in grid spacings) are snapped onto it.
+_SNAP = 1e-9
 
 
-class _Interp:
-    """Linear interpolation of V on a uniform SoC grid plus a lower boundary point.
+@dataclass
+class _Steps:
+    """Candidates of all modes at every step, side by side (mode-major columns).
 
-    ``V`` holds :data:`BIG` where infeasible (below the boundary line).  Between
-    the boundary point ``b`` (value ``vb``) and the first grid point above it
-    the interpolation runs from the boundary point, as in the boundary-line
-    method; below ``b`` the cost is infinite.
+    Column ``j`` of every array belongs to operating mode ``mode[j]``; the
+    first column of each mode is always *included* (a dummy with infinite
+    fuel where the mode has no candidate), so every mode owns at least one
+    column of every step.
     """
 
-    def __init__(self, grid: np.ndarray):
-        self.grid = grid
-        self.lo = float(grid[0])
-        self.hi = float(grid[-1])
-        self.ds = float(grid[1] - grid[0])
-        self.n = grid.size
+    mode: np.ndarray  # (W,) operating mode of each column
+    col: np.ndarray  # (W,) column within the mode's own candidate arrays
+    fuel: np.ndarray  # (n, W) [g/s], inf = no candidate
+    power: np.ndarray  # (n, W) [W]
+    w_e: np.ndarray  # (n, W) engine speed [rad/s]
+    w_g: np.ndarray  # (n, W) MG1 speed [rad/s]
+    include: np.ndarray  # (n, W) bool: real candidates and the per-mode dummies
+    clip_ok: np.ndarray  # (n, W) bool: overflow above the top SoC may be dissipated
+    engine_on: np.ndarray  # (M,) bool
 
-    def __call__(self, V: np.ndarray, b: float, vb: np.ndarray, q: np.ndarray, cols: np.ndarray) -> np.ndarray:
-        """Interpolate ``V[:, cols]`` at SoC values ``q`` (Q, C); returns (Q, C)."""
-        M = V.shape[1]
-        q = np.where((q < b) & (q >= b - _SOC_TOL), b, q)
-        q = np.where(q > self.hi, np.where(q <= self.hi + _SOC_TOL, self.hi, np.nan), q)
-        out = ~(q >= b)  # also NaN / -inf (infeasible transitions)
-        x = (np.where(out, self.lo, q) - self.lo) / self.ds
-        i = np.minimum(x.astype(np.int64), self.n - 2)
-        w = x - i
-        idx = i * M + cols[None, :]
-        Vf = V.ravel()
-        v0 = Vf[idx]
-        v1 = Vf[idx + M]
-        val = v0 + w * (v1 - v0)
-        ib = int((b - self.lo) // self.ds)
-        if ib < self.n - 1 and self.grid[ib] < b - 1e-15:
-            special = (i == ib) & ~out
-            if special.any():
-                r, c = np.nonzero(special)
-                s1 = self.grid[ib + 1]
-                t = (q[r, c] - b) / (s1 - b)
-                vbc = vb[cols[c]]
-                val[r, c] = vbc + t * (v1[r, c] - vbc)
-        val[out] = BIG
-        return val
+
+def _side_by_side(cs: CandidateSet) -> _Steps:
+    modes, cols = [], []
+    fuel, power, w_e, w_g = [], [], [], []
+    first = []
+    for mi, mc in enumerate(cs.modes):
+        width = mc.width
+        modes.append(np.full(width, mi))
+        cols.append(np.arange(width))
+        fuel.append(mc.data["fuel_rate_g_s"])
+        power.append(mc.data["battery_power_w"])
+        w_e.append(mc.data["engine_speed_rad_s"])
+        w_g.append(mc.data["mg1_speed_rad_s"])
+        f = np.zeros(width, dtype=bool)
+        f[0] = True
+        first.append(f)
+    fuel = np.concatenate(fuel, axis=1)
+    power = np.concatenate(power, axis=1)
+    include = np.isfinite(fuel) | np.concatenate(first)[None, :]
+    power = np.where(np.isfinite(fuel), power, 0.0)
+    engine_on = np.array([mc.mode.engine_on for mc in cs.modes])
+    mode = np.concatenate(modes)
+    clip_ok = cs.info.braking[:, None] & ~engine_on[mode][None, :]
+    return _Steps(mode, np.concatenate(cols), fuel, power, np.concatenate(w_e, axis=1),
+                  np.concatenate(w_g, axis=1), include, clip_ok, engine_on)
 
 
 def _shift_penalty(w_e_new, w_g_new, ref_e, ref_g, inertia_e, inertia_g):
@@ -353,42 +308,63 @@ def _shift_penalty(w_e_new, w_g_new, ref_e, ref_g, inertia_e, inertia_g):
     return 0.5 * SHIFT_GAMMA * (inertia_e * de * de + inertia_g * dg * dg)
 
 
-def _boundary_line(steps, battery, dt, soc_low_end, soc_min, soc_max):
+def _soc_change(battery, soc, power, dt):
+    """SoC change (state-independent fast path for the energy-counting battery)."""
+    from .components.battery import EnergyCountingBattery
+
+    if type(battery) is EnergyCountingBattery:
+        return -power * (dt / battery.capacity_j)
+    return battery.soc_change(soc, power, dt)
+
+
+def _boundary_line(st: _Steps, battery, dt, soc_low_end, soc_min):
     """Lowest SoC at each step from which the lower constraints can still be met.
 
     ``b_N`` is the lower final-SoC bound; ``b_k`` solves
     ``b_k + ΔSoC(b_k, P_min,k) = b_{k+1}`` with ``P_min,k`` the most charging
-    candidate of step ``k`` (fixed-point iteration; exact in one step for an
+    candidate of step ``k`` (fixed-point iteration; exact at once for an
     energy-counting battery), and is at least ``soc_min``.
+
+    References: Sundström, Ambühl, Guzzella (2010).
     """
-    n = len(steps)
+    n = st.fuel.shape[0]
+    finite = np.isfinite(st.fuel)
+    p_min = np.where(finite, st.power, np.inf).min(axis=1)
+    p_min = np.where(np.isfinite(p_min), p_min, 0.0)
     b = np.empty(n + 1)
     b[n] = max(soc_low_end, soc_min)
     for k in range(n - 1, -1, -1):
-        st = steps[k]
-        finite = np.isfinite(st.fuel)
-        p_min = float(np.min(st.power[finite])) if finite.any() else 0.0
         s = b[k + 1]
-        for _ in range(6):
-            s_new = b[k + 1] - float(battery.soc_change(s, p_min, dt))
+        for _ in range(8):
+            s_new = b[k + 1] - float(_soc_change(battery, s, p_min[k], dt))
             if not np.isfinite(s_new):
                 break
-            if abs(s_new - s) < 1e-15:
-                s = s_new
-                break
+            done = abs(s_new - s) < 1e-15
             s = s_new
+            if done:
+                break
         b[k] = max(s, soc_min)
     return b
 
 
-def _stage_cost(objective, fuel, power, q, dt, soc0):
-    """Stage cost for states ``q`` (Q,) and candidates (C,) -> (Q, C)."""
+def _thesis_rate(fuel, power):
+    """The thesis's ``ṁ = ṁ_engine + ṁ_eqv`` [g/s] (equivalent fuel only when discharging)."""
+    eqv = np.maximum(power, 0.0) * CHARGE_DISCHARGE_FACTOR / (EQUIVALENT_ENGINE_EFFICIENCY * FUEL_LHV_J_KG) * 1e3
+    return fuel + eqv
+
+
+def _candidate_cost(objective, fuel, power, dt):
+    """Stage cost of each candidate, without the state-only terms."""
     if objective == "thesis":
-        beta_m, _, beta_soc = THESIS_BETA
-        eqv = np.maximum(power, 0.0) * CHARGE_DISCHARGE_FACTOR / (EQUIVALENT_ENGINE_EFFICIENCY * FUEL_LHV_J_KG) * 1e3
-        c = beta_m * (fuel + eqv) * dt / THESIS_FUEL_SCALE
-        return c[None, :] + beta_soc * (soc0 - q[:, None]) ** 2
-    return np.broadcast_to((fuel * dt)[None, :], (q.size, fuel.size))
+        return THESIS_BETA[0] * _thesis_rate(fuel, power) * dt / THESIS_FUEL_SCALE
+    return fuel * dt
+
+
+def _state_cost(objective, soc, soc0):
+    """State-only stage cost (the thesis's ``β_soc (SoC_0 - SoC_k)²``)."""
+    if objective == "thesis":
+        return THESIS_BETA[2] * (soc0 - soc) ** 2
+    return np.zeros_like(np.asarray(soc, dtype=float))
 
 
 def _penalty_scale(objective) -> float:
@@ -399,17 +375,35 @@ def _penalty_scale(objective) -> float:
     return 1e3 / (EQUIVALENT_ENGINE_EFFICIENCY * FUEL_LHV_J_KG)
 
 
-def _next_soc(battery, q, power, dt, clip_ok, soc_max):
-    from .components.battery import EnergyCountingBattery
+def _interp(Vpad: np.ndarray, M: int, pos: np.ndarray, mode: np.ndarray, last: int, top_frac: float) -> np.ndarray:
+    """Cost-to-go at grid positions ``pos`` (in uniform grid spacings) of the candidates' modes.
 
-    if type(battery) is EnergyCountingBattery:
-        # SoC change independent of SoC: one value per candidate.
-        s_next = q[:, None] + (-power * dt / battery.capacity_j)[None, :]
+    Rows ``0..last`` of the grid are uniform (``b + j ds``); when the window's
+    top lies between grid points, row ``last + 1`` is the window's top
+    itself, ``top_frac`` spacings above row ``last`` (``top_frac = 0``: no
+    such row).  ``Vpad`` has a row of :data:`BIG` after the last valid row.
+    Positions below 0 (under the boundary line) or above the window are
+    infeasible.
+    """
+    if top_frac > 0.0:
+        over = pos > last
+        pos = np.where(over, last + (pos - last) / top_frac, pos)
+        top = last + 1
     else:
-        s_next = q[:, None] + battery.soc_change(q[:, None], power[None, :], dt)
-    s_next = np.where(clip_ok[None, :], np.minimum(s_next, soc_max), s_next)
-    s_next = np.where(np.isnan(s_next), -np.inf, s_next)
-    return np.where(s_next > soc_max + _SOC_TOL, -np.inf, s_next)
+        top = last
+    r = np.rint(pos)
+    pos = np.where(np.abs(pos - r) < _SNAP, r, pos)
+    bad = ~((pos >= 0.0) & (pos <= top))
+    pos = np.where(bad, 0.0, pos)
+    i = pos.astype(np.int64)
+    w = pos - i
+    flat = i * M + mode
+    Vf = Vpad.ravel()
+    v0 = Vf[flat]
+    v1 = Vf[flat + M]
+    val = v0 + w * (v1 - v0)
+    val[bad] = BIG
+    return val
 
 
 def run_dp(
@@ -477,6 +471,7 @@ def run_dp(
         No control sequence meets the SoC constraints (e.g. charge
         sustaining is impossible), or ``strict`` and some step falls short.
     """
+    from .components.battery import EnergyCountingBattery
     from .components.params import load_powertrain
     from .cycles import DriveCycle, load_cycle
     from .topology import Topology, load_topology
@@ -484,16 +479,18 @@ def run_dp(
     t_start = time.perf_counter()
     if soc_final not in SOC_FINAL_OPTIONS:
         raise DPOptionError(f"unknown soc_final {soc_final!r}; valid options: {', '.join(SOC_FINAL_OPTIONS)}")
+    if isinstance(repeat, bool) or not isinstance(repeat, (int, np.integer)) or repeat < 1:
+        raise DPOptionError(f"repeat must be a positive integer, got {repeat!r}")
     if not isinstance(topology, Topology):
         topology = load_topology(topology)
     if not isinstance(cycle, DriveCycle):
         cycle = load_cycle(cycle)
     if repeat != 1:
-        cycle = cycle.repeat(repeat)
+        cycle = cycle.repeat(int(repeat))
     if powertrain is None:
         powertrain = load_powertrain()
     grid = resolve_grid(grid)
-    if shift_cost_g < 0 or not np.isfinite(shift_cost_g):
+    if not (shift_cost_g >= 0) or not np.isfinite(shift_cost_g):
         raise DPOptionError(f"shift_cost_g must be a finite number >= 0, got {shift_cost_g!r}")
     if shift_penalty is None:
         shift_penalty = soc_final == "thesis"
@@ -508,17 +505,20 @@ def run_dp(
     modes = modes_for(topology)
     if not modes:
         raise InfeasibleCycleError(f"topology {topology.name!r} has no operating mode that can drive the output")
-    t_cand = time.perf_counter()
+    t0 = time.perf_counter()
     if candidates is None:
         demand = step_demand(cycle, powertrain)
         candidates = generate_candidates(modes, powertrain, demand, grid, reduce=reduce,
                                          both_fronts=(soc_final == "thesis"))
+        t_cand = time.perf_counter() - t0
     else:
         if candidates.n_steps != cycle.n_steps:
             raise DPOptionError(
                 f"candidates cover {candidates.n_steps} steps but the cycle has {cycle.n_steps}"
             )
-    t_cand = time.perf_counter() - t_cand
+        if len(candidates.modes) != len(modes):
+            raise DPOptionError("candidates were generated for another topology")
+        t_cand = 0.0
     info = candidates.info
     if strict and (info.shortfall_nm > 0).any():
         k = int(np.flatnonzero(info.shortfall_nm > 0)[0])
@@ -528,79 +528,243 @@ def run_dp(
         )
     demand = candidates.demand
     dt = demand.dt_s
-    steps = _flatten_steps(candidates)
-    n = len(steps)
+    st = _side_by_side(candidates)
+    n = st.fuel.shape[0]
     M = len(modes)
 
-    soc_grid = np.linspace(battery.soc_min, battery.soc_max, grid.n_soc)
-    interp = _Interp(soc_grid)
+    # ---- boundary line: lowest SoC from which the lower constraints can still be met
     low_end = soc_target if soc_final == "sustain" else battery.soc_min
-    b = _boundary_line(steps, battery, dt, low_end, battery.soc_min, battery.soc_max)
-    if b[0] > soc0 + _SOC_TOL or np.any(b > battery.soc_max + _SOC_TOL):
-        k = int(np.argmax(b > battery.soc_max + _SOC_TOL)) if np.any(b > battery.soc_max + _SOC_TOL) else 0
+    b = _boundary_line(st, battery, dt, low_end, battery.soc_min)
+    if b[0] > soc0 + 1e-12 or np.any(b > battery.soc_max + 1e-12):
+        over = np.flatnonzero(b > battery.soc_max + 1e-12)
+        k = int(over[-1]) if over.size else 0
         raise InfeasibleCycleError(
-            f"{topology.name} on {cycle.name}: the SoC constraints cannot be met; charging as hard as possible "
-            f"from SoC_0 = {soc0:.3f} cannot reach the final bound {low_end:.3f} "
-            f"(boundary line needs SoC {b[k]:.4f} at t = {demand.time_s[min(k, n - 1)]:g} s, above the start "
-            f"or the window)"
+            f"{topology.name} on {cycle.name}: the SoC constraints cannot be met: charging as hard as the "
+            f"powertrain can from SoC_0 = {soc0:.4f} does not reach the final bound {low_end:.4f} "
+            f"(boundary line at t = {demand.time_s[min(k, n - 1)]:g} s: SoC {b[k]:.4f})"
         )
+    finite = np.isfinite(st.fuel)
+    fuel_cost = np.where(finite, _candidate_cost(soc_final, np.where(finite, st.fuel, 0.0), st.power, dt), np.inf)
+    state_independent = type(battery) is EnergyCountingBattery
+    # SoC change of each candidate (exact for an energy-counting battery; at SoC_0 otherwise).
+    dsoc = np.where(finite, _soc_change(battery, soc0, st.power, dt), 0.0)
 
-    # Terminal cost.
-    V = np.empty((n + 1, grid.n_soc, M))
-    Vb = np.empty((n + 1, M))
-    if soc_final == "sustain":
-        term = np.where(soc_grid >= soc_target - _SOC_TOL, 0.0, BIG)
-        term_b = 0.0
-    elif soc_final == "free":
-        term = np.array([equivalent_fuel_g(soc0, s, battery) for s in soc_grid])
-        term_b = equivalent_fuel_g(soc0, b[n], battery)
+    # ---- Lagrangian relaxation: a certified lower bound and the centre of the SoC band
+    lag = _lagrangian(fuel_cost, dsoc, soc0, soc_final, soc_target, battery, state_independent)
+    band = grid.soc_band
+    context = dict(st=st, fuel_cost=fuel_cost, battery=battery, dt=dt, soc0=soc0, soc_final=soc_final, M=M,
+                   shift_penalty=shift_penalty, shift_cost_g=shift_cost_g, powertrain=powertrain,
+                   candidates=candidates, state_independent=state_independent, dsoc=dsoc)
+    widened = 0
+    while True:
+        lower, upper, ds = _soc_band(b, lag["centre"], band, battery, grid)
+        sol = _solve_on_band(context, lower, upper, ds, topology, cycle)
+        if band is None:
+            break
+        s = sol["soc"]
+        tight_low = (lower > b + 1e-12) & (s - lower < 2.0 * ds)
+        tight_high = (upper < battery.soc_max - 1e-12) & (upper - s < 2.0 * ds)
+        if not (tight_low.any() or tight_high.any()):
+            break
+        widened += 1
+        band = band * 3.0
+        if band >= battery.soc_max - battery.soc_min:
+            band = None
+    soc, chosen_mode, chosen_col, objective = sol["soc"], sol["mode"], sol["col"], sol["objective"]
+    t_back, t_fwd = sol["t_back"], sol["t_fwd"]
+
+    frame = _build_frame(candidates, modes, chosen_mode, chosen_col, soc)
+    totals = _totals(frame, topology, cycle, powertrain, candidates, soc, soc_final, grid, objective,
+                     shift_penalty, shift_cost_g, reduce)
+    lb = lag["lower_bound"]
+    totals["lower_bound"] = lb
+    totals["optimality_gap_pct"] = (float((objective - lb) / abs(lb) * 100.0)
+                                    if lb is not None and abs(lb) > 0 else None)
+    totals["soc_grid"] = {"step": float(ds), "band": None if band is None else float(band),
+                          "rows_max": int(np.max(sol["top"]) + 1), "widened": widened}
+    totals["runtime_s"] = time.perf_counter() - t_start
+    totals["timing_s"] = {"candidates": t_cand, "dp": t_back + t_fwd, "backward": t_back, "forward": t_fwd}
+    return DPResult(frame, totals, candidates, modes, sol["V"], sol["grids"], b, lower, upper)
+
+
+def _lagrangian(cost, dsoc, soc0, soc_final, soc_target, battery, exact):
+    """Lagrangian relaxation of the final-SoC condition (the SoC window relaxed).
+
+    For an energy-counting battery the SoC is a sum of per-step changes, so
+    for any multiplier ``μ >= 0`` ``Σ_k min_c [cost_c - μ ΔSoC_c] - μ (SoC_0 -
+    SoC_target)`` is a lower bound on the sustain problem (weak duality), and
+    with ``μ = λ_eq E`` the free-SoC objective itself separates (its value is
+    then exact when the window does not bind).  ``μ`` is found by bisection on
+    the subgradient; the per-step minimisers at the feasible side give the
+    SoC trajectory that centres the DP's SoC band.
+
+    Returns
+    -------
+    dict
+        ``mu``, ``lower_bound`` (None when not certified: thesis objective or a
+        SoC-dependent battery), ``centre`` (SoC trajectory, n+1).
+    """
+    n = cost.shape[0]
+    finite = np.isfinite(cost)
+    big_cost = np.where(finite, cost, np.inf)
+
+    def solve(mu):
+        c = big_cost - mu * dsoc
+        j = np.argmin(c, axis=1)
+        r = np.arange(n)
+        return float(np.sum(c[r, j])), dsoc[r, j]
+
+    def centre_of(d):
+        return np.concatenate([[soc0], soc0 + np.cumsum(d)])
+
+    if soc_final == "free":
+        mu = _equivalence_g_per_j(battery, soc0) * battery_energy_j(1.0, 0.0, battery)
+        value, d = solve(mu)
+        return {"mu": mu, "lower_bound": value if exact else None, "centre": centre_of(d)}
+    if soc_final == "thesis":
+        # Centre: the thesis's own (fuel + discharge-equivalent) rate, SoC free.
+        mu = 0.0
+        value, d = solve(mu)
+        return {"mu": mu, "lower_bound": None, "centre": centre_of(d)}
+    budget = soc0 - soc_target  # allowed net SoC drop
+    value0, d0 = solve(0.0)
+    if -np.sum(d0) <= budget:
+        return {"mu": 0.0, "lower_bound": value0 if exact else None, "centre": centre_of(d0)}
+    lo, hi = 0.0, 1.0e3
+    while -np.sum(solve(hi)[1]) > budget and hi < 1e15:
+        lo, hi = hi, hi * 4.0
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if -np.sum(solve(mid)[1]) > budget:
+            lo = mid
+        else:
+            hi = mid
+    v_lo, _ = solve(lo)
+    v_hi, d_hi = solve(hi)
+    bound = max(v_lo - lo * budget, v_hi - hi * budget)
+    return {"mu": hi, "lower_bound": bound if exact else None, "centre": centre_of(d_hi)}
+
+
+def _soc_band(b, centre, band, battery, grid):
+    """Lower and upper edges of the SoC grid at each step, and the spacing."""
+    if band is None:
+        lower = b.copy()
+        upper = np.full(b.shape, battery.soc_max)
     else:
-        term = THESIS_BETA[2] * (soc0 - soc_grid) ** 2
-        term_b = THESIS_BETA[2] * (soc0 - b[n]) ** 2
-    term = np.where(soc_grid >= b[n] - _SOC_TOL, term, BIG)
-    V[n] = term[:, None]
-    Vb[n] = term_b
+        c = np.clip(centre, battery.soc_min, battery.soc_max)
+        lower = np.maximum(b, c - band)
+        upper = np.minimum(battery.soc_max, np.maximum(c + band, lower))
+    ds = float(grid.soc_step)
+    width = float(np.max(upper - lower))
+    if width / ds + 1 > grid.max_soc_rows:
+        ds = width / (grid.max_soc_rows - 1)
+    return lower, upper, ds
+
+
+def _solve_on_band(ctx, lower, upper, ds, topology, cycle) -> dict:
+    """Backward pass on the SoC grids ``lower_k + j ds`` (plus ``upper_k``), then the forward pass."""
+    st = ctx["st"]
+    fuel_cost = ctx["fuel_cost"]
+    battery = ctx["battery"]
+    dt = ctx["dt"]
+    soc0 = ctx["soc0"]
+    soc_final = ctx["soc_final"]
+    M = ctx["M"]
+    shift_penalty = ctx["shift_penalty"]
+    cs = ctx["candidates"]
+    powertrain = ctx["powertrain"]
+    state_independent = ctx["state_independent"]
+    demand = cs.demand
+    n = st.fuel.shape[0]
+    t0 = time.perf_counter()
+    # Uniform rows 0..last_k from the lower edge, plus the upper edge as row last_k + 1
+    # when it falls between rows (a narrower top cell).
+    last = np.floor((upper - lower) / ds + _SNAP).astype(np.int64)
+    top_frac = (upper - (lower + last * ds)) / ds
+    top_frac = np.where(top_frac > 1e-9, top_frac, 0.0)
+    top = last + (top_frac > 0)
+    n_rows = int(top.max()) + 1
+    grids = lower[:, None] + np.arange(n_rows)[None, :] * ds
+    grids[np.arange(n_rows)[None, :] > top[:, None]] = np.nan
+    has_top = top_frac > 0
+    grids[has_top, last[has_top] + 1] = upper[has_top]
+
+    shift_x = None
+    if state_independent:
+        # Row j of step k lands at position j + shift_x (in spacings) on the grid of step k+1.
+        shift_x = (lower[:-1, None] + ctx["dsoc"] - lower[1:, None]) / ds
+
+    V = np.full((n + 1, n_rows + 1, M), BIG)
+    grid_n = grids[n, : top[n] + 1]
+    if soc_final == "sustain":
+        term = np.zeros(grid_n.size)
+    elif soc_final == "free":
+        term = np.array([equivalent_fuel_g(soc0, x, battery) for x in grid_n])
+    else:
+        term = _state_cost("thesis", grid_n, soc0)
+    V[n, : grid_n.size] = term[:, None]
 
     pen_scale = _penalty_scale(soc_final)
     I_e = float(powertrain.engine.inertia_kg_m2)
     I_g = float(powertrain.mg1.inertia_kg_m2)
-    ref_e = np.stack([mc.reference_speed["engine"] for mc in candidates.modes], axis=1)  # (n, M)
-    ref_g = np.stack([mc.reference_speed["mg1"] for mc in candidates.modes], axis=1)
-    switch = (1.0 - np.eye(M)) * (shift_cost_g + _TIE_COST)  # [old, new]
+    ref_e = np.stack([mc.reference_speed["engine"] for mc in cs.modes], axis=1)  # (n, M)
+    ref_g = np.stack([mc.reference_speed["mg1"] for mc in cs.modes], axis=1)
+    switch = (1.0 - np.eye(M)) * (ctx["shift_cost_g"] + _TIE_COST)  # [old, new]
 
-    def bellman(k, q, Vn, bn, vbn):
-        """Values (Q, M) of states q at step k for every current (old) mode."""
-        st = steps[k]
-        s_next = _next_soc(battery, q, st.power, dt, st.clip_ok, battery.soc_max)
-        total = _stage_cost(soc_final, st.fuel, st.power, q, dt, soc0) + interp(Vn, bn, vbn, s_next, st.mode)
-        best_new = np.minimum.reduceat(total, st.starts, axis=1)  # (Q, M) best per new mode
+    def transition(k, soc_rows, row_pos, cols):
+        """Stage + cost-to-go (Q, C) of the candidates ``cols`` of step k from SoC ``soc_rows``."""
+        mode = st.mode[cols]
+        if row_pos is not None:
+            pos = row_pos[:, None] + shift_x[k, cols][None, :]
+        else:
+            power = st.power[k, cols]
+            s_next = soc_rows[:, None] + _soc_change(battery, soc_rows[:, None], power[None, :], dt)
+            pos = (s_next - lower[k + 1]) / ds
+        clip = st.clip_ok[k, cols]
+        if clip.any():
+            # Regeneration beyond the top goes to the friction brakes.
+            pos = np.where(clip[None, :], np.minimum(pos, float(last[k + 1]) + top_frac[k + 1]), pos)
+        pos = np.where(np.isfinite(pos), pos, -1.0)
+        val = _interp(V[k + 1], M, pos, mode[None, :], int(last[k + 1]), float(top_frac[k + 1]))
+        return fuel_cost[k, cols][None, :] + val
+
+    def starts_of(cols):
+        m = st.mode[cols]
+        return np.flatnonzero(np.r_[True, m[1:] != m[:-1]])
+
+    def values(k, total, cols, q):
+        """Minimise over new modes (and the shift terms) for every old mode: (Q, M)."""
+        best_new = np.minimum.reduceat(total, starts_of(cols), axis=1)  # (Q, M)
         if not shift_penalty:
             return np.min(best_new[:, None, :] + switch[None, :, :], axis=2)
-        out = np.empty((q.size, M))
+        vals = np.empty((q, M))
         groups: dict = {}
         for m_old in range(M):
-            key = (ref_e[k, m_old], ref_g[k, m_old])
-            key = tuple(np.nan_to_num(np.array(key), nan=np.inf))
+            key = tuple(np.nan_to_num(np.array([ref_e[k, m_old], ref_g[k, m_old]]), nan=np.inf))
             groups.setdefault(key, []).append(m_old)
-        for key, olds in groups.items():
-            pen = pen_scale * _shift_penalty(st.w_e, st.w_g, ref_e[k, olds[0]], ref_g[k, olds[0]], I_e, I_g)
-            best_pen = np.minimum.reduceat(total + pen[None, :], st.starts, axis=1)
+        starts = starts_of(cols)
+        for olds in groups.values():
+            pen = pen_scale * _shift_penalty(st.w_e[k, cols], st.w_g[k, cols], ref_e[k, olds[0]],
+                                             ref_g[k, olds[0]], I_e, I_g)
+            best_pen = np.minimum.reduceat(total + pen[None, :], starts, axis=1)
             for m_old in olds:
                 cand = best_pen + switch[m_old][None, :]
                 cand[:, m_old] = best_new[:, m_old]
-                out[:, m_old] = cand.min(axis=1)
-        return out
+                vals[:, m_old] = cand.min(axis=1)
+        return vals
 
     for k in range(n - 1, -1, -1):
-        q = np.append(soc_grid, b[k])
-        vals = bellman(k, q, V[k + 1], b[k + 1], Vb[k + 1])
-        vals = np.minimum(vals, BIG)
-        vals[:-1][soc_grid < b[k] - _SOC_TOL] = BIG
-        V[k] = vals[:-1]
-        Vb[k] = vals[-1]
-    t_dp = time.perf_counter()
+        q = int(top[k]) + 1
+        soc_rows = grids[k, :q]
+        row_pos = (soc_rows - lower[k]) / ds if state_independent else None
+        cols = np.flatnonzero(st.include[k])
+        vals = values(k, transition(k, soc_rows, row_pos, cols), cols, q)
+        vals = vals + _state_cost(soc_final, soc_rows, soc0)[:, None]
+        V[k, :q] = np.minimum(vals, BIG)
+    t_back = time.perf_counter() - t0
 
     # ---- forward pass: re-optimise at the actual SoC
+    t1 = time.perf_counter()
     soc = np.empty(n + 1)
     soc[0] = soc0
     chosen_mode = np.empty(n, dtype=int)
@@ -608,16 +772,14 @@ def run_dp(
     m_prev = -1
     objective = 0.0
     for k in range(n):
-        st = steps[k]
-        q = np.array([soc[k]])
-        s_next = _next_soc(battery, q, st.power, dt, st.clip_ok, battery.soc_max)
-        total = (_stage_cost(soc_final, st.fuel, st.power, q, dt, soc0)
-                 + interp(V[k + 1], b[k + 1], Vb[k + 1], s_next, st.mode))[0]
+        cols = np.flatnonzero(st.include[k])
+        total = transition(k, np.array([soc[k]]), None, cols)[0]
         if m_prev >= 0:
-            total = total + switch[m_prev][st.mode]
+            total = total + switch[m_prev][st.mode[cols]]
             if shift_penalty:
-                pen = pen_scale * _shift_penalty(st.w_e, st.w_g, ref_e[k, m_prev], ref_g[k, m_prev], I_e, I_g)
-                total = total + np.where(st.mode != m_prev, pen, 0.0)
+                pen = pen_scale * _shift_penalty(st.w_e[k, cols], st.w_g[k, cols], ref_e[k, m_prev],
+                                                 ref_g[k, m_prev], I_e, I_g)
+                total = total + np.where(st.mode[cols] != m_prev, pen, 0.0)
         j = int(np.argmin(total))
         if not total[j] < INFEASIBLE_COST:
             raise InfeasibleCycleError(
@@ -625,28 +787,27 @@ def run_dp(
                 f"from SoC {soc[k]:.4f} (the SoC window [{battery.soc_min}, {battery.soc_max}] or the final-SoC "
                 f"bound cannot be respected)"
             )
-        objective += float(total[j] - interp(V[k + 1], b[k + 1], Vb[k + 1], s_next[:, [j]], st.mode[[j]])[0, 0])
-        chosen_mode[k] = st.mode[j]
-        chosen_col[k] = st.col[j]
-        soc[k + 1] = float(s_next[0, j])
-        m_prev = int(st.mode[j])
-    t_fwd = time.perf_counter()
+        c = cols[j]
+        s_next = soc[k] + float(_soc_change(battery, soc[k], st.power[k, c], dt))
+        if st.clip_ok[k, c]:
+            s_next = min(s_next, float(upper[k + 1]))
+        stage = fuel_cost[k, c] + float(_state_cost(soc_final, soc[k], soc0))
+        if m_prev >= 0 and st.mode[c] != m_prev:
+            stage += switch[m_prev][st.mode[c]] - _TIE_COST
+            if shift_penalty:
+                stage += pen_scale * float(_shift_penalty(st.w_e[k, c], st.w_g[k, c], ref_e[k, m_prev],
+                                                          ref_g[k, m_prev], I_e, I_g))
+        objective += stage
+        chosen_mode[k] = st.mode[c]
+        chosen_col[k] = st.col[c]
+        soc[k + 1] = s_next
+        m_prev = int(st.mode[c])
     if soc_final == "free":
         objective += equivalent_fuel_g(soc0, soc[n], battery)
     elif soc_final == "thesis":
-        objective += THESIS_BETA[2] * (soc0 - soc[n]) ** 2
-
-    frame = _build_frame(candidates, modes, chosen_mode, chosen_col, soc)
-    totals = _totals(frame, topology, cycle, powertrain, candidates, soc, soc_final, grid, objective,
-                     shift_penalty, shift_cost_g, reduce)
-    runtime = time.perf_counter() - t_start
-    totals["runtime_s"] = runtime
-    totals["timing_s"] = {
-        "candidates": float(candidates.runtime_s if t_cand > 1e-3 else 0.0),
-        "backward": float(t_dp - t_start - t_cand),
-        "forward": float(t_fwd - t_dp),
-    }
-    return DPResult(frame, totals, candidates, modes, V, soc_grid, b)
+        objective += float(_state_cost("thesis", soc[n], soc0))
+    return {"soc": soc, "mode": chosen_mode, "col": chosen_col, "objective": objective, "V": V[:, :n_rows],
+            "grids": grids, "top": top, "t_back": t_back, "t_fwd": time.perf_counter() - t1}
 
 
 def _build_frame(cs: CandidateSet, modes, chosen_mode, chosen_col, soc) -> pd.DataFrame:
@@ -770,3 +931,72 @@ def _totals(frame, topology, cycle, powertrain, cs, soc, soc_final, grid, object
         "shift_cost_g": float(shift_cost_g),
         "runtime_s": 0.0,
     }
+
+
+# ------------------------------------------------------------------ baseline
+def rule_based(
+    candidates: CandidateSet,
+    powertrain,
+    soc_low: float | None = None,
+    soc_high: float | None = None,
+    charge_weight: float = 2.0,
+) -> dict:
+    """A simple thermostat strategy on the same candidate sets (a baseline for the DP).
+
+    The engine switches on when the SoC falls below ``soc_low`` (default
+    SoC_0 - 0.01) or when no engine-off candidate exists, and off again above
+    ``soc_high`` (default SoC_0 + 0.005).  Engine off: the engine-off
+    candidate drawing the least battery power.  Engine on: the engine-on
+    candidate minimising ``fuel + charge_weight · λ · P_batt`` (λ the
+    thesis's equivalence factor), which charges the battery.
+
+    Returns
+    -------
+    dict
+        ``engine_fuel_g``, ``soc_final``, ``soc`` (array, n+1), ``mode``
+        (array of operating-mode indices), ``shifts``.
+    """
+    battery = powertrain.battery
+    soc0 = float(powertrain.initial_soc)
+    soc_low = soc0 - 0.01 if soc_low is None else soc_low
+    soc_high = soc0 + 0.005 if soc_high is None else soc_high
+    lam = charge_weight * _equivalence_g_per_j(battery, soc0)
+    dt = candidates.demand.dt_s
+    n = candidates.n_steps
+    soc = np.empty(n + 1)
+    soc[0] = soc0
+    modes = np.empty(n, dtype=int)
+    fuel_total = 0.0
+    on = False
+    for k in range(n):
+        if soc[k] < soc_low:
+            on = True
+        elif soc[k] > soc_high:
+            on = False
+        best = None
+        for want_on in ([True] if on else [False, True]):
+            options = []
+            for mc in candidates.modes:
+                if mc.mode.engine_on != want_on:
+                    continue
+                c = int(mc.count[k])
+                f = mc.data["fuel_rate_g_s"][k, :c]
+                p = mc.data["battery_power_w"][k, :c]
+                ok = np.isfinite(f)
+                nxt = soc[k] + battery.soc_change(soc[k], p, dt)
+                ok &= (nxt >= battery.soc_min) & (nxt <= battery.soc_max + _SOC_TOL)
+                if not ok.any():
+                    continue
+                score = np.where(ok, (f + lam * p) if want_on else p, np.inf)
+                j = int(np.argmin(score))
+                options.append((score[j], mc.mode.index, f[j], float(nxt[j])))
+            if options:
+                best = min(options)
+                break
+        if best is None:
+            raise InfeasibleCycleError(f"rule-based strategy: no admissible control at step {k}")
+        _, modes[k], f, soc[k + 1] = best
+        soc[k + 1] = min(soc[k + 1], battery.soc_max)
+        fuel_total += f * dt
+    return {"engine_fuel_g": fuel_total, "soc_final": float(soc[-1]), "soc": soc, "mode": modes,
+            "shifts": int(np.sum(modes[1:] != modes[:-1]))}
