@@ -72,9 +72,20 @@ class EnumerationError(HevpgError, ValueError):
 
 ROLES = ("S", "R", "C")
 SHARE_OPTIONS = ("none", "mg2", "either")
-#: Default ring-to-sun ratio of every PG (thesis 1PG-1 and R1/S1 of 2PG-1).
-#: One value for all PGs, so that relabelling PGs is an exact symmetry.
-DEFAULT_RATIO = Fraction(13, 5)
+#: Default ring-to-sun ratios of PG1, PG2, PG3 (2.6 and 2.63 are the thesis's
+#: 1PG/2PG values; 2.7 is ours, the thesis's 3PG uses 2 for all).  Distinct
+#: ratios are *generic*: equal ratios make two gears joined sun-to-sun and
+#: ring-to-ring act as one (their carriers turn together), and k = 2 adds
+#: coincident fixed ratios, both of which change the counts (docs/enumeration.md).
+#: With generic ratios the classification of a layout does not depend on
+#: which PG gets which ratio, so relabelling the PGs is a symmetry.
+DEFAULT_RATIOS = (Fraction(13, 5), Fraction(263, 100), Fraction(27, 10))
+
+
+def default_ratios(n_pgs: int) -> list[tuple[int, int]]:
+    """``(R, S)`` of the default ratios for ``n_pgs`` PGs (2.6, 2.63, 2.7, then 2.8, 2.9...)."""
+    values = list(DEFAULT_RATIOS[:n_pgs]) + [Fraction(27 + p, 10) for p in range(1, n_pgs - 2)]
+    return [ratio_pair(v) for v in values]
 #: Short names of the mode types, as used in the tables.
 TYPE_SHORT = {
     1: "2EV", 2: "FG1", 3: "IS", 4: "1EV", 5: "CS", 6: "FEG", 7: "PEVT",
@@ -205,7 +216,7 @@ def _ratio_value(pair: tuple[int, int]):
 
 def _ratio_list(ratios, n: int) -> list[tuple[int, int]]:
     if ratios is None:
-        return [ratio_pair(DEFAULT_RATIO)] * n
+        return default_ratios(n)
     out = []
     for r in ratios:
         out.append(tuple(r) if isinstance(r, tuple) and len(r) == 2 and all(isinstance(x, int) for x in r) else ratio_pair(r))
@@ -364,9 +375,18 @@ def canonical_layout(layout: Layout) -> Layout:
 
 
 def unique_layouts(n_pgs: int, share: str = "none", links: int = 0) -> list[Layout]:
-    """One canonical representative per class of layouts equal up to PG relabelling, sorted."""
+    """One canonical representative per class of layouts equal up to PG relabelling.
+
+    Sorted by link set, then by the nodes of (output, engine, mg1, mg2): the
+    order of ``layout_id`` in every result.
+    """
     reps = {canonical_layout(l) for l in labelled_layouts(n_pgs, share, links)}
-    return sorted(reps, key=_encoding)
+    return sorted(reps, key=_listing_order)
+
+
+def _listing_order(layout: Layout) -> tuple:
+    # grouped by link set, then by output node: layouts in a row share a state table
+    return (layout.links, layout.components)
 
 
 def layout_graph(layout: Layout):
@@ -514,7 +534,7 @@ class EnumerationSpec:
     links : int
         Exactly this many permanent links between PGs.
     ratios : tuple of (int, int)
-        ``(R, S)`` ring and sun teeth of each PG (default 13/5 for all).
+        ``(R, S)`` ring and sun teeth of each PG (default :func:`default_ratios`).
     max_dof : int
         States with more independent speeds are infeasible (MODE_TYPES.md: 3).
     max_clutches : int or None
@@ -534,7 +554,7 @@ class EnumerationSpec:
     def __post_init__(self):
         _check_basic(self.n_pgs, self.share, self.links)
         if not self.ratios:
-            object.__setattr__(self, "ratios", tuple([ratio_pair(DEFAULT_RATIO)] * self.n_pgs))
+            object.__setattr__(self, "ratios", tuple(default_ratios(self.n_pgs)))
         if len(self.ratios) != self.n_pgs:
             raise EnumerationError(f"give {self.n_pgs} ratios (one per PG), got {len(self.ratios)}")
         if not isinstance(self.max_dof, int) or self.max_dof < 1:
@@ -626,6 +646,10 @@ class DesignRequest:
     requirements: tuple[frozenset[int], ...]
     max_clutches: int = 3
     limit_per_layout: int = 5
+    #: Also count the engine-off operating mode of a state (MODE_TYPES.md:
+    #: zero engine torque, engine held at rest where the kinematics allow),
+    #: e.g. the Prius's no-clutch state gives 1EV with the engine off.
+    engine_off: bool = False
 
 
 @dataclass(frozen=True)
@@ -637,15 +661,16 @@ class Design:
     layout : Layout
     clutches : tuple of (int, int)
         The clutches of the gearbox (candidates), at most the requested number.
-    states : tuple of (frozenset of int, tuple of str, int)
+    states : tuple of (frozenset of int, tuple of str, int, bool)
         Per requirement: the acceptable types, the clutches engaged to reach it
-        (names) and the type reached.
+        (names), the type reached and whether it is the engine-off operating
+        mode of that clutch state.
     ratios : tuple of (int, int)
     """
 
     layout: Layout
     clutches: tuple[tuple[int, int], ...]
-    states: tuple[tuple[frozenset, tuple[str, ...], int], ...]
+    states: tuple[tuple[frozenset, tuple[str, ...], int, bool], ...]
     ratios: tuple[tuple[int, int], ...]
 
     def to_topology(self, name: str | None = None) -> Topology:
@@ -654,16 +679,22 @@ class Design:
     def summary(self) -> str:
         n = self.layout.n_pgs
         cl = ", ".join(candidate_name(c, n) for c in self.clutches)
-        modes = "; ".join(f"{TYPE_SHORT[t]}: {'+'.join(s) or 'none'}" for _, s, t in self.states)
+        modes = "; ".join(
+            f"{TYPE_SHORT[t]}{' (engine off)' if off else ''}: {'+'.join(s) or 'none'}" for _, s, t, off in self.states
+        )
         return f"{self.layout.label} | clutches {cl} | {modes}"
 
 
 def _designs_for_layout(layout, candidates, records, request: DesignRequest, ratios) -> list[Design]:
-    """Smallest clutch sets realising every requirement (records: (type, clutch idx tuple))."""
+    """Smallest clutch sets realising every requirement.
+
+    ``records``: ``(type, clutch indices, engine_off)`` of the useful and
+    redundant states (and, if asked, their engine-off operating modes).
+    """
     k = request.max_clutches
     options = []
     for req in request.requirements:
-        opts = sorted({s for t, s in records if t in req and len(s) <= k}, key=lambda s: (len(s), s))
+        opts = sorted({s for t, s, _ in records if t in req and len(s) <= k}, key=lambda s: (len(s), s))
         if not opts:
             return []
         options.append(opts)
@@ -681,20 +712,18 @@ def _designs_for_layout(layout, candidates, records, request: DesignRequest, rat
             return []
     best = min(len(u) for u in unions)
     found = sorted((tuple(sorted(u)), ch) for u, ch in unions.items() if len(u) == best)
-    type_of = {}
-    for t, s in records:
-        type_of.setdefault(s, t)
+    type_of: dict = {}
+    for t, s, off in records:
+        type_of.setdefault(s, []).append((t, off))
     designs = []
     for u, chosen in found[: request.limit_per_layout]:
         per_req = dict(chosen)
-        states = tuple(
-            (
-                request.requirements[i],
-                tuple(candidate_name(candidates[c], layout.n_pgs) for c in per_req[i]),
-                type_of[per_req[i]],
-            )
-            for i in range(len(request.requirements))
-        )
+        states = []
+        for i, req in enumerate(request.requirements):
+            t, off = next((t, off) for t, off in type_of[per_req[i]] if t in req)
+            names = tuple(candidate_name(candidates[c], layout.n_pgs) for c in per_req[i])
+            states.append((req, names, t, off))
+        states = tuple(states)
         designs.append(Design(layout, tuple(candidates[c] for c in u), states, tuple(ratios)))
     return designs
 
@@ -741,7 +770,10 @@ class LayoutResult:
             "by_type": self.by_type,
             "min_clutches_by_type": self.min_clutches_by_type,
             "designs": [
-                {"clutches": [list(c) for c in d.clutches], "states": [[sorted(r), list(s), t] for r, s, t in d.states]}
+                {
+                    "clutches": [list(c) for c in d.clutches],
+                    "states": [[sorted(r), list(s), t, off] for r, s, t, off in d.states],
+                }
                 for d in self.designs
             ],
         }
@@ -819,8 +851,8 @@ def classify_layout(
         first = first_count.get(key)
         if first is not None and first < count:
             n_red += 1
-            if design is not None and kc.mode_type is not None:
-                records.append((kc.mode_type, cl))
+            if design is not None:
+                _design_records(records, kc, cl, design)
             continue
         if first is None:
             first_count[key] = count
@@ -831,11 +863,18 @@ def classify_layout(
             min_by_type[tkey] = count
         if keep_rows:
             rows.append((text, count, kc))
-        if design is not None and kc.mode_type is not None:
-            records.append((kc.mode_type, cl))
+        if design is not None:
+            _design_records(records, kc, cl, design)
     counts = {"states": len(table_rows), "useful": n_useful, "infeasible": n_inf, "redundant": n_red}
     designs = _designs_for_layout(layout, candidates, records, design, spec.ratios) if design else []
     return LayoutResult(layout, len(candidates), counts, dict(by_type), min_by_type, rows, designs)
+
+
+def _design_records(records: list, kc: KeyClass, cl: tuple, design: DesignRequest) -> None:
+    if kc.mode_type is not None:
+        records.append((kc.mode_type, cl, False))
+    if design.engine_off and kc.engine_off_type is not None:
+        records.append((kc.engine_off_type, cl, True))
 
 
 def classify_chunk(
@@ -1090,7 +1129,7 @@ class ResultWriter:
 def _result_from_record(layout: Layout, rec: dict, ratios) -> LayoutResult:
     designs = []
     for d in rec.get("designs", []):
-        states = tuple((frozenset(r), tuple(s), t) for r, s, t in d["states"])
+        states = tuple((frozenset(r), tuple(s), t, bool(off)) for r, s, t, off in d["states"])
         designs.append(Design(layout, tuple(tuple(c) for c in d["clutches"]), states, tuple(ratios)))
     return LayoutResult(
         layout, rec["n_candidates"], rec["counts"], rec["by_type"], rec["min_clutches_by_type"], [], designs
@@ -1141,7 +1180,7 @@ def run_enumeration(
         Deterministic: the same for any executor and any interruption/resume.
     """
     labelled = labelled_layouts(spec.n_pgs, spec.share, spec.links)
-    layouts = sorted({canonical_layout(l) for l in labelled}, key=_encoding)
+    layouts = sorted({canonical_layout(l) for l in labelled}, key=_listing_order)
     no_link = Layout(spec.n_pgs, *labelled_layouts(spec.n_pgs, spec.share, 0)[0].components) if labelled else None
     n_cand = len(clutch_candidates(no_link)) if no_link else 0
     results: list[LayoutResult | None] = [None] * len(layouts)
@@ -1156,9 +1195,9 @@ def run_enumeration(
         progress(len(layouts) - len(todo))
     if chunk_size is None:
         workers = getattr(executor, "_max_workers", 1) if executor else 1
-        chunk_size = max(1, min(64, len(todo) // (8 * workers) or 1))
-    # chunks of layouts sharing the output node share the state table
-    todo.sort(key=lambda i: (layouts[i].links, layouts[i].output, i))
+        chunk_size = max(1, min(16, len(todo) // (8 * workers) or 1))
+    # contiguous chunks in layout order: the output file is in layout order
+    # whatever the chunking (resume), and neighbours share a state table
     chunks = list(_chunks(todo, chunk_size))
     keep = keep_rows or writer is not None
 
@@ -1178,8 +1217,16 @@ def run_enumeration(
             handle(chunk, classify_chunk(spec, [layouts[i] for i in chunk], keep, design))
     else:
         futures = {executor.submit(classify_chunk, spec, [layouts[i] for i in c], keep, design): c for c in chunks}
-        for fut in as_completed(futures):
-            handle(futures[fut], fut.result())
+        try:
+            for fut in as_completed(futures):
+                handle(futures[fut], fut.result())
+        except BaseException:
+            # interrupted (Ctrl-C, a failing chunk): drop the queued chunks so
+            # the caller's executor can shut down after the running ones;
+            # finished chunks are already in the writer's files.
+            for fut in futures:
+                fut.cancel()
+            raise
     if writer is not None:
         writer.finish()
     return EnumerationResult(spec, len(labelled), layouts, results, n_cand)
@@ -1201,6 +1248,7 @@ def find_designs(
     max_clutches: int = 3,
     executor: Executor | None = None,
     limit_per_layout: int = 5,
+    engine_off: bool = False,
     **kwargs,
 ) -> list[Design]:
     """Layouts that reach every required mode type with at most ``max_clutches`` clutches in all.
@@ -1208,14 +1256,17 @@ def find_designs(
     For each unique layout, the smallest sets of clutch candidates such that
     each requirement (a set of acceptable types, :func:`parse_requirements`)
     is met by engaging a subset: the smallest clutch set of a useful or
-    redundant state of that type.  Only the designs with the fewest clutches
-    of each layout are returned (at most ``limit_per_layout``).
+    redundant state of that type (with ``engine_off``, also the engine-off
+    operating mode of a state).  Only the designs with the fewest clutches of
+    each layout are returned (at most ``limit_per_layout``).  A clutch set
+    that is not the smallest for its partition is not tried, so a design
+    needing one is missed (none was found in the n <= 2 checks of the tests).
 
     Example: ``find_designs(2, "ev,input-split,fixed-gear", 3)``.
     """
     if not isinstance(spec, EnumerationSpec):
         spec = make_spec(spec, **kwargs)
-    request = DesignRequest(parse_requirements(requirements), int(max_clutches), int(limit_per_layout))
+    request = DesignRequest(parse_requirements(requirements), int(max_clutches), int(limit_per_layout), bool(engine_off))
     result = run_enumeration(spec, executor=executor, keep_rows=False, design=request)
     return result.designs()
 
@@ -1233,8 +1284,8 @@ def save_designs(designs: Sequence[Design], folder: str | Path) -> list[Path]:
         topo = d.to_topology(name=name)
         header = "# design found by hevpg enumerate\n" + "".join(
             f"#   {'|'.join(TYPE_SHORT[t] for t in sorted(req))}: engage {'+'.join(s) or 'none'} -> "
-            f"type {t} ({MODE_TYPE_NAMES[t]})\n"
-            for req, s, t in d.states
+            f"type {t} ({MODE_TYPE_NAMES[t]}){' with the engine off' if off else ''}\n"
+            for req, s, t, off in d.states
         )
         path = folder / f"{name}.yaml"
         path.write_text(header + topo.to_yaml())

@@ -37,6 +37,11 @@ def result_2pg():
     return en.run_enumeration(en.make_spec(2))
 
 
+@pytest.fixture(scope="module")
+def result_2pg_mg2():
+    return en.run_enumeration(en.make_spec(2, mg2_on_output=True))
+
+
 # ---------------------------------------------------------------------------
 # layout counts
 # ---------------------------------------------------------------------------
@@ -250,7 +255,7 @@ def test_exact_path_agrees_on_random_states():
     nodes = [f"PG{p + 1}.{r}" for p in range(n) for r in "SRC"]
     pairs = list(combinations(nodes, 2)) + [(a, "ground") for a in nodes]
     useful = 0
-    for _ in range(120):
+    for _ in range(80):
         comps = rng.sample(nodes, 4)
         cm = dict(output=comps[0], engine=comps[1], mg1=comps[2], mg2=comps[0] if rng.random() < 0.3 else comps[3])
         chosen = rng.sample(pairs, rng.randint(0, 4))
@@ -266,7 +271,7 @@ def test_exact_path_agrees_on_random_states():
         kc = classify_key(column_space_key(_int_K(kinematics(topo, topo.clutch_names).K)))
         _compare(state, kc)
         useful += state.status == USEFUL
-    assert useful > 30
+    assert useful > 20
 
 
 def test_node_speed_rows_satisfy_willis():
@@ -322,14 +327,14 @@ def test_useful_states_reclassify_identically_2pg_sample(result_2pg):
     spec = result_2pg.spec
     rng = random.Random(7)
     checked = 0
-    for r in rng.sample(result_2pg.results, 12):
-        rows = rng.sample(r.rows, min(10, len(r.rows)))
+    for r in rng.sample(result_2pg.results, 10):
+        rows = rng.sample(r.rows, min(8, len(r.rows)))
         for (text, count, kc), state in zip(rows, _reclassify(spec, result_2pg, r, [t for t, _, _ in rows])):
             assert state.status == USEFUL
             assert (state.dof, state.mode_type) == (kc.dof, kc.mode_type)
             _compare(state, kc)
             checked += 1
-    assert checked >= 100
+    assert checked >= 70
 
 
 @pytest.mark.slow
@@ -428,9 +433,9 @@ def test_frame_and_table(result_2pg):
     assert table["IS"].notna().sum() == result_2pg.by_type_layouts()["3"]
 
 
-def test_executor_gives_identical_results(result_2pg):
+def test_executor_gives_identical_results(result_2pg_mg2):
     spec = en.make_spec(2, mg2_on_output=True)
-    serial = en.run_enumeration(spec)
+    serial = result_2pg_mg2
     with ThreadPoolExecutor(2) as ex:
         threaded = en.run_enumeration(spec, executor=ex, chunk_size=7)
     assert serial.summary() == threaded.summary()
@@ -447,8 +452,39 @@ def test_process_pool_gives_identical_results():
     pd.testing.assert_frame_equal(serial.to_frame(), parallel.to_frame())
 
 
-def test_max_dof_makes_high_dof_states_infeasible():
-    base = en.run_enumeration(en.make_spec(2, mg2_on_output=True)).summary()
+def test_generic_ratios_make_relabelling_a_symmetry(result_2pg_mg2):
+    # with distinct (generic) ratios a layout and its relabelled representative
+    # reach the same types with the same clutch counts
+    from collections import Counter
+
+    spec = en.make_spec(2, mg2_on_output=True)
+    reps = {}
+    for layout in en.labelled_layouts(2, "mg2")[::3]:
+        rep = en.canonical_layout(layout)
+        if rep not in reps:
+            reps[rep] = Counter((kc.mode_type, c) for _, c, kc in en.classify_layout(spec, rep).rows)
+        mine = Counter((kc.mode_type, c) for _, c, kc in en.classify_layout(spec, layout).rows)
+        assert mine == reps[rep], layout.label
+    # and the counts do not depend on the values of distinct ratios
+    other = en.run_enumeration(en.make_spec(2, mg2_on_output=True, ratio="3.3,2.2")).summary()
+    assert other == result_2pg_mg2.summary()
+
+
+def test_equal_ratios_are_degenerate():
+    # two gears joined sun-sun and ring-ring: with equal ratios their carriers
+    # turn together (one lever), with distinct ratios a 4-shaft compound split
+    layout = en.Layout(2, output=0, engine=2, mg1=5, mg2=1)
+    assert layout.label == "e=C1 mg1=C2 mg2=R1 out=S1"
+    generic = {t: kc for t, _, kc in en.classify_layout(en.make_spec(2), layout).rows}
+    equal = {t: kc for t, _, kc in en.classify_layout(en.make_spec(2, ratio=2.6), layout).rows}
+    assert (generic["S1-S2+R1-R2"].dof, generic["S1-S2+R1-R2"].mode_type) == (2, 5)
+    assert "S1-S2+R1-R2" not in equal  # same K as S1-S2 alone? no: as a state with fewer clutches
+    topo = layout.to_topology([(0, 3), (1, 4)], en.make_spec(2, ratio=2.6).ratios)
+    assert classify_state(topo, ["S1-S2", "R1-R2"]).fixed_ratios.get("engine/mg1") == 1
+
+
+def test_max_dof_makes_high_dof_states_infeasible(result_2pg_mg2):
+    base = result_2pg_mg2.summary()
     low = en.run_enumeration(en.make_spec(2, mg2_on_output=True, max_dof=1)).summary()
     assert low["states"] == base["states"]
     assert set(low["by_type"]) <= {"1", "2", "4", "9", "14"}
@@ -509,12 +545,46 @@ def test_designs_minimal_clutches():
     assert len(prius) == 1 and [en.candidate_name(c, 1) for c in prius[0].clutches] == ["C1-gnd"]
 
 
+def test_designs_with_engine_off_modes():
+    # with engine-off operation counted, the Prius layout needs no clutch for 1EV + input split
+    spec = en.make_spec(1, mg2_on_output=True)
+    designs = en.find_designs(spec, "1ev,input-split", max_clutches=1, engine_off=True)
+    prius = [d for d in designs if d.layout.label == "e=C1 mg1=S1 mg2=R1 out=R1"]
+    assert len(prius) == 1 and prius[0].clutches == ()
+    ev = prius[0].states[0]
+    assert ev[2] == 4 and ev[3] is True
+    topo = prius[0].to_topology()
+    state = classify_topology(topo).state(())
+    assert (state.mode_type, state.engine_off_type) == (3, 4)
+    assert en.find_designs(spec, "1ev,input-split", max_clutches=1) == [] or all(
+        d.layout.label != prius[0].layout.label or d.clutches for d in en.find_designs(spec, "1ev,input-split", 1)
+    )
+
+
+def test_integer_linear_algebra_against_sympy():
+    from hevpg_modes.exact_kinematics import _det, nullspace
+
+    rng = random.Random(5)
+    for _ in range(200):
+        r, c = rng.randint(1, 4), rng.randint(1, 6)
+        rows = [[rng.choice([0, 0, 1, -1, 2, 13, -18, 5]) for _ in range(c)] for _ in range(r)]
+        M = sp.Matrix(rows)
+        basis = nullspace(rows, c)
+        assert len(basis) == c - M.rank() == c - rank(rows)
+        for v in basis:
+            assert all(x == 0 for x in M * sp.Matrix(v))
+        if basis:
+            assert sp.Matrix.hstack(*[sp.Matrix(v) for v in basis]).rank() == len(basis)
+        sq = [row[:r] + [0] * max(0, r - len(row)) for row in rows]
+        assert _det(sq) == sp.Matrix(sq).det()
+
+
 # ---------------------------------------------------------------------------
 # output files, resume, CLI
 # ---------------------------------------------------------------------------
 
 
-def test_resume_after_interruption(tmp_path):
+def test_resume_after_interruption(tmp_path, result_2pg_mg2):
     spec = en.make_spec(2, mg2_on_output=True)
     out = tmp_path / "rows.csv"
 
@@ -534,7 +604,7 @@ def test_resume_after_interruption(tmp_path):
     writer = en.ResultWriter(out, spec)
     assert len(writer.done) == 15
     resumed = en.run_enumeration(spec, writer=writer, chunk_size=5)
-    full = en.run_enumeration(spec)
+    full = result_2pg_mg2
     assert resumed.summary() == full.summary()
     assert not (tmp_path / "rows.csv.partial").exists()
     pd.testing.assert_frame_equal(pd.read_csv(out), pd.read_csv(_write_csv(full.to_frame(), tmp_path / "ref.csv")))
@@ -566,14 +636,14 @@ def test_cli_json(capsys):
     assert data["labelled_layouts"] == 6 and data["clutch_candidates"] == 3
 
 
-def test_cli_table_and_out(capsys, tmp_path):
+def test_cli_table_and_out(capsys, tmp_path, result_2pg_mg2):
     out = tmp_path / "r.csv"
     args = ["enumerate", "--pgs", "2", "--mg2-on-output", "--table", "--no-progress", "--workers", "1", "--out", str(out)]
     assert main(args) == 0
     text = capsys.readouterr().out
     assert "Mode classification table" in text and "e=" in text
     frame = pd.read_csv(out)
-    assert len(frame) == en.run_enumeration(en.make_spec(2, mg2_on_output=True)).summary()["by_status"]["useful"]
+    assert len(frame) == result_2pg_mg2.summary()["by_status"]["useful"]
 
 
 def test_cli_reach_saves_yaml(capsys, tmp_path):

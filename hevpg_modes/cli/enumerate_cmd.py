@@ -44,7 +44,8 @@ def register(subparsers) -> None:
     p.add_argument(
         "--ratio",
         default=None,
-        help="ring-to-sun ratio, one for all PGs or one per PG, e.g. 2.6 or 2.6,2.63 (default 2.6 for all)",
+        help="ring-to-sun ratio, one for all PGs or one per PG, e.g. 2 or 2.6,2.63 "
+        "(default 2.6,2.63,2.7: distinct, generic ratios; equal ratios are degenerate, see docs/enumeration.md)",
     )
     p.add_argument("--json", action="store_true", help="print JSON on stdout (the summary; with --table/--reach that output)")
     p.add_argument("--out", default=None, help="write one row per layout x useful state to a .csv or .parquet file (resumable)")
@@ -53,6 +54,11 @@ def register(subparsers) -> None:
     p.add_argument("--design-clutches", type=int, default=3, help="with --reach: at most K clutches in the gearbox (default 3)")
     p.add_argument("--designs-per-layout", type=int, default=1, help="with --reach: designs kept per layout (default 1)")
     p.add_argument("--save-designs", default=None, help="with --reach: folder for the topology YAML files")
+    p.add_argument(
+        "--engine-off-modes",
+        action="store_true",
+        help="with --reach: a state's engine-off operating mode also counts (e.g. 1EV of an input-split state)",
+    )
     p.add_argument("--workers", type=int, default=None, help="worker processes (default: all CPU cores)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.set_defaults(func=run)
@@ -72,7 +78,9 @@ def run(args: argparse.Namespace) -> int:
     if args.reach:
         if args.design_clutches < 0:
             raise EnumerationError(f"--design-clutches must be >= 0, got {args.design_clutches}")
-        design = DesignRequest(parse_requirements(args.reach), args.design_clutches, max(1, args.designs_per_layout))
+        design = DesignRequest(
+            parse_requirements(args.reach), args.design_clutches, max(1, args.designs_per_layout), args.engine_off_modes
+        )
     elif args.save_designs:
         raise EnumerationError("--save-designs needs --reach TYPES")
     writer = ResultWriter(args.out, spec) if args.out else None
@@ -83,14 +91,18 @@ def run(args: argparse.Namespace) -> int:
         raise EnumerationError(f"--workers must be >= 1, got {args.workers}")
     n_unique = len(unique_layouts(spec.n_pgs, spec.share, spec.links))
     bar = Progress(n_unique, label=f"enumerate {spec.n_pgs} PG", enabled=not args.no_progress)
+    executor = ProcessPoolExecutor(max_workers=workers) if workers > 1 else None
     try:
-        if workers > 1:
-            with ProcessPoolExecutor(max_workers=workers) as executor:
-                result = run_enumeration(spec, executor=executor, progress=bar.update, writer=writer, keep_rows=False, design=design)
-        else:
-            result = run_enumeration(spec, progress=bar.update, writer=writer, keep_rows=False, design=design)
-    finally:
+        result = run_enumeration(spec, executor=executor, progress=bar.update, writer=writer, keep_rows=False, design=design)
+    except KeyboardInterrupt:
         bar.close()
+        if writer is not None:
+            log(f"interrupted: {len(writer.done)} layouts saved in {writer.partial}; rerun the same command to resume")
+        raise
+    finally:
+        if executor is not None:
+            executor.shutdown(wait=True, cancel_futures=True)
+    bar.close()
     if design is not None:
         return _print_designs(result, design, args)
     if args.table:
@@ -165,7 +177,10 @@ def _print_designs(result, design, args) -> int:
                     {
                         "layout": d.layout.label,
                         "clutches": [candidate_name(c, d.layout.n_pgs) for c in d.clutches],
-                        "states": [{"accepts": sorted(r), "engage": list(s), "mode_type": t} for r, s, t in d.states],
+                        "states": [
+                            {"accepts": sorted(r), "engage": list(s), "mode_type": t, "engine_off": off}
+                            for r, s, t, off in d.states
+                        ],
                         **({"file": str(paths[i])} if paths else {}),
                     }
                     for i, d in enumerate(designs)
