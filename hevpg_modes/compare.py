@@ -212,7 +212,9 @@ def compare_topologies(
         available = set(preset_names())
         topologies = [p for p in THESIS_PRESETS if p in available]
     topologies = list(topologies)
-    cycle_name = cycle.name if isinstance(cycle, DriveCycle) else str(cycle)
+    from .cycles import load_cycle
+
+    cycle_name = cycle.name if isinstance(cycle, DriveCycle) else load_cycle(cycle).name
     modes = [primary] + (["free"] if accounting and primary != "free" else [])
     from .topology import Topology
 
