@@ -172,6 +172,9 @@ class SimConfig:
         Weight of the engine-speed row while an engine is being cranked: a
         start must finish (the supervisor wants the engine's torque) but not
         by taking torque from the wheels, so on a par with the output.
+    engine_torque_weight : float
+        Cost of moving the engine torque away from its command, relative to
+        1 for an MG: the engine keeps its command unless an MG saturates.
     braking_row_weight : float
         Weight of the output row while braking: below every other row, since
         the friction brakes take whatever regeneration does not.
@@ -209,6 +212,7 @@ class SimConfig:
     idle_spin_down_1_s: float = 1.0
     critical_margin_rad_s: float = 25.0
     braking_row_weight: float = 1e-4
+    engine_torque_weight: float = 1e4
     engine_torque_rate_nm_s: float = 300.0
     supervisor_period_s: float = 0.1
     slip_row_weight: float = 1e-3
@@ -544,7 +548,13 @@ class _Allocator:
             for i, name in ((MG1, "mg1"), (MG2, "mg2")):
                 if not state.active[i] and not state.locked[i]:
                     add("idle:" + name, state.K[i], self.scale["idle"] * A[i])
-        R = np.vstack(t_rows)
+        if not state.active[ENG] and not state.locked[ENG]:
+            # an engine that idles (decoupled) is brought to rest by an idling MG, if any
+            add("idle:engine", state.K[ENG], self.scale["idle"] * A[ENG])
+        R_all = np.vstack(t_rows)
+        # the main allocation never sees the idle rows: only helpers act on them
+        main = [j for j, n in enumerate(names) if not n.startswith("idle:")]
+        R = R_all[main]
         mgs = [i for i in (MG1, MG2) if state.active[i] and not state.locked[i]]
         # Helpers: MGs that idle in this state (decoupled, e.g. on a gear whose carrier is free
         # until a clutch locks).  Their torque is set from their own rows only -- the slips while
@@ -554,15 +564,20 @@ class _Allocator:
         own = [j for j, n in enumerate(names) if n.startswith("slip:") or n.startswith("idle:")]
         helper = None
         if helpers and own:
-            Hh = R[np.ix_(own, helpers)]
+            Hh = R_all[np.ix_(own, helpers)]
             if np.any(np.abs(Hh) > 1e-9):
                 others = [i for i in range(4) if i not in helpers]
                 helper = (np.array(helpers), np.array(own), np.array(others), np.linalg.pinv(Hh, rcond=1e-8),
-                          R[np.ix_(own, others)])
+                          R_all[np.ix_(own, others)])
         rank_mg = _rank(R[:, mgs]) if mgs else 0
         engine_needed = _rank(R[:, mgs + [ENG]]) > rank_mg if not state.locked[ENG] else False
-        hit = (tuple(names), R, tuple(mgs), engine_needed, helper)
-        self.weight_cache[key] = np.ones(4)
+        hit = (tuple(names), R, tuple(mgs), engine_needed, helper, np.array(main), tuple(names[j] for j in main))
+        weights = np.ones(4)
+        if not engine_needed:
+            # the engine follows its command; it gives way (torque reduced) only when the MGs
+            # saturate, e.g. MG1 unable to react its torque at high speed
+            weights[ENG] = self.cfg.engine_torque_weight
+        self.weight_cache[key] = weights
         self.row_cache[key] = hit
         return hit
 
@@ -851,10 +866,10 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
         else:
             t_e_max, t_e = 0.0, 0.0
         # engine speed reference (free engine only)
-        control_engine = state.engine_free and not state.locked[ENG] and (state.active[ENG] or not engine_on)
+        control_engine = state.engine_free and not state.locked[ENG] and state.active[ENG]
         if control_engine:
             if engine_on:
-                goal = min(max(sp_.engine_speed_rad_s, w_min_on + 5.0), w_max_e - 5.0)
+                goal = min(max(sp_.engine_speed_rad_s, w_min_on + 5.0), w_max_e - cfg.critical_margin_rad_s - 5.0)
                 ff = sp_.engine_speed_rate_rad_s2
             else:
                 goal, ff = 0.0, 0.0
@@ -890,8 +905,8 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
         out_scale = cfg.braking_row_weight if braking else 1.0
         # the last approach of a synchronisation is done at high priority (no overshoot through zero)
         fine_sync = bool(syncing) and prev_slips is not None and min(abs(x) for x in prev_slips) < cfg.sync_fine_band_rad_s
-        names, Rm, mg_idx, engine_needed, helper = alloc.rows(state, syncing, control_engine, want_mgs, critical,
-                                                              braking, fine_sync)
+        names, Rm, mg_idx, engine_needed, helper, main_rows, main_names = alloc.rows(
+            state, syncing, control_engine, want_mgs, critical, braking, fine_sync)
         eng_scale = alloc.scale[critical]
         T = [-t_road, t_e, 0.0, 0.0]
         bounds_lo = [0.0, 0.0, -mg_bound(0, w_1), -mg_bound(1, w_2)]
@@ -909,7 +924,7 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
                           cfg.sync_accel_max_rad_s2)
                 b.append(alloc.scale["slip_fine" if fine_sync else "slip"] * acc)
             elif name.startswith("idle:"):
-                w_idle = w_1 if name == "idle:mg1" else w_2
+                w_idle = w_1 if name == "idle:mg1" else (w_2 if name == "idle:mg2" else w_e)
                 b.append(alloc.scale["idle"] * min(max(-cfg.idle_spin_down_1_s * w_idle, -100.0), 100.0))
             elif name == "mg1":
                 goal = sp_.mg1_speed_rad_s
@@ -919,7 +934,7 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
                 b.append(alloc.scale["mg2"] * (cfg.engine_speed_gain_1_s * (goal - w_2) if goal == goal else 0.0))
         b = np.array(b)
         unknowns = list(mg_idx)
-        if fuelled and engine_needed:
+        if fuelled:
             unknowns.append(ENG)
         if helper is not None:
             h_idx, h_rows, h_others, h_pinv, h_R = helper
@@ -930,19 +945,29 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
         saturated = False
         brake = 0.0
         key = (state.clutches, syncing, control_engine, want_mgs, critical, braking, fine_sync)
-        i_out = names.index("out")
-        for _pass in range(2):
-            Tvec, sat = _box_lsq(alloc, key, Rm, b, T, u0, unknowns, bounds_lo, bounds_hi)
-            saturated = saturated or sat
-            T = Tvec.tolist()
-            delivered = float(Rm[i_out] @ np.array(T)) / out_scale
-            if _pass == 0 and t_pt < 0.0 and delivered > t_pt + 1e-6:
-                # regeneration limited: the friction brakes take the rest (on the output shaft)
-                brake = t_pt - delivered
-                T = [-t_road + brake, t_e, 0.0, 0.0]
-                b[i_out] = out_scale * delivered
-                continue
-            break
+        i_out = main_names.index("out")
+        b_all = b
+        b = b_all[main_rows]
+        T_base = list(T)  # road load, engine command, helper torques
+        Tvec, saturated = _box_lsq(alloc, key, Rm, b, T_base, u0, unknowns, bounds_lo, bounds_hi)
+        delivered = float(Rm[i_out] @ Tvec) / out_scale
+        if braking:
+            # While braking the powertrain neither drives nor regenerates more than asked: its torque
+            # is kept in [demand, 0] and the friction brakes (on the output shaft) take the rest.
+            pt_target = min(max(delivered, t_pt), 0.0)
+            brake = t_pt - pt_target
+            if abs(delivered - pt_target) > 1e-6 or brake < -1e-9:
+                _, Rm2, _, _, _, _, _ = alloc.rows(state, syncing, control_engine, want_mgs, critical, False,
+                                                   fine_sync)
+                key2 = (state.clutches, syncing, control_engine, want_mgs, critical, False, fine_sync)
+                T2 = list(T_base)
+                T2[OUT] = -t_road + brake
+                b2 = b.copy()
+                b2[i_out] = pt_target
+                Tvec, sat2 = _box_lsq(alloc, key2, Rm2, b2, T2, u0, unknowns, bounds_lo, bounds_hi)
+                saturated = saturated or sat2
+                delivered = float(Rm2[i_out] @ Tvec)
+        T = Tvec.tolist()
         if stopped:
             brake = min(t_dem, 0.0)
         Tvec = np.array(T)
@@ -1032,6 +1057,24 @@ def _box_lsq(alloc, key, R, b, T, u0, unknowns, lo, hi):
     Tv = solve(unknowns, {})
     if all(lo[i] - 1e-9 <= Tv[i] <= hi[i] + 1e-9 for i in unknowns):
         return Tv, False
+    # Fast path: fix the worst violator at its bound, re-solve, repeat; accept the result when it is
+    # feasible and every fixed torque sits at the bound its gradient pushes it to (KKT).
+    fixed: dict = {}
+    free = list(unknowns)
+    for _ in range(len(unknowns)):
+        worst, excess = -1, 1e-9
+        for i in free:
+            e = max(lo[i] - Tv[i], Tv[i] - hi[i]) / (hi[i] - lo[i] + 1e-9)
+            if e > excess:
+                worst, excess = i, e
+        if worst < 0:
+            grad = R.T @ (R @ Tv - b)
+            if all((grad[i] <= 1e-9) if v >= hi[i] else (grad[i] >= -1e-9) for i, v in fixed.items()):
+                return Tv, True
+            break
+        fixed[worst] = lo[worst] if Tv[worst] < lo[worst] else hi[worst]
+        free = [i for i in free if i != worst]
+        Tv = solve(free, fixed)
     best = None
     for combo in product((0, 1, 2), repeat=len(unknowns)):
         if not any(combo):
@@ -1116,7 +1159,7 @@ def _finish(topology, cycle, policy, pt, cfg, gb, rec, batt_power, soc_trace, so
     # exact full-load curve removes the table's interpolation error (a hair above the curve is NaN).
     w_e = np.clip(rec["engine_speed_rad_s"], 0.0, pt.engine.max_speed_rad_s)
     on = rec["engine_on"] > 0
-    t_e = np.minimum(rec["engine_torque_nm"], np.nan_to_num(pt.engine.max_torque_nm(w_e)))
+    t_e = np.clip(rec["engine_torque_nm"], 0.0, np.nan_to_num(pt.engine.max_torque_nm(w_e)))
     fuel = np.where(on, pt.engine.fuel_rate_g_s(w_e, np.where(on, t_e, 0.0)), 0.0)
     if not np.all(np.isfinite(fuel)):
         bad = int(np.flatnonzero(~np.isfinite(fuel))[0])
