@@ -709,7 +709,8 @@ def _solve_on_band(ctx, lower, upper, ds, topology, cycle) -> dict:
     I_g = float(powertrain.mg1.inertia_kg_m2)
     ref_e = np.stack([mc.reference_speed["engine"] for mc in cs.modes], axis=1)  # (n, M)
     ref_g = np.stack([mc.reference_speed["mg1"] for mc in cs.modes], axis=1)
-    switch = (1.0 - np.eye(M)) * (ctx["shift_cost_g"] + _TIE_COST)  # [old, new]
+    switch_cost = ctx["shift_cost_g"] + _TIE_COST
+    switch = (1.0 - np.eye(M)) * switch_cost  # [old, new]
 
     def transition(k, soc_rows, row_pos, cols):
         """Stage + cost-to-go (Q, C) of the candidates ``cols`` of step k from SoC ``soc_rows``."""
@@ -736,7 +737,8 @@ def _solve_on_band(ctx, lower, upper, ds, topology, cycle) -> dict:
         """Minimise over new modes (and the shift terms) for every old mode: (Q, M)."""
         best_new = np.minimum.reduceat(total, starts_of(cols), axis=1)  # (Q, M)
         if not shift_penalty:
-            return np.min(best_new[:, None, :] + switch[None, :, :], axis=2)
+            # Staying costs nothing extra, any change the same fixed cost.
+            return np.minimum(best_new, best_new.min(axis=1, keepdims=True) + switch_cost)
         vals = np.empty((q, M))
         groups: dict = {}
         for m_old in range(M):
@@ -753,12 +755,71 @@ def _solve_on_band(ctx, lower, upper, ds, topology, cycle) -> dict:
                 vals[:, m_old] = cand.min(axis=1)
         return vals
 
+    def transition_uniform(k, q_u, cols):
+        """Fast path of :func:`transition` for the uniform rows 0..q_u-1 (state-independent
+        SoC change, no clipping): each candidate moves every row by the same shift, so
+        its cell offset and weight are per candidate and one padded gather suffices."""
+        x = shift_x[k, cols]
+        r = np.rint(x)
+        x = np.where(np.abs(x - r) < _SNAP, r, x)
+        o = np.floor(x).astype(np.int64)
+        w = x - o
+        lo_pad = max(0, -int(o.min())) + 1
+        hi_pad = max(0, int(o.max())) + 2
+        Vn = V[k + 1]
+        nv = Vn.shape[0]
+        Vp = np.full((lo_pad + nv + hi_pad, M), BIG)
+        Vp[lo_pad: lo_pad + nv] = Vn
+        L = int(last[k + 1])
+        tf = float(top_frac[k + 1])
+        if tf == 0.0:
+            Vp[lo_pad + L + 1:] = BIG  # nothing above the top row
+        mode = st.mode[cols]
+        base = (o + lo_pad) * M + mode
+        flat = (np.arange(q_u) * M)[:, None] + base[None, :]
+        Vf = Vp.ravel()
+        v0 = Vf[flat]
+        v1 = Vf[flat + M]
+        val = v0 + w[None, :] * (v1 - v0)
+        if tf > 0.0:
+            # Row L+1 of step k+1 is the window's (or band's) top, tf spacings above row L:
+            # rescale the weight in that cell, and nothing lands beyond it.
+            j = L - o
+            sel = np.flatnonzero((j >= 0) & (j < q_u))
+            if sel.size:
+                wj = w[sel] / tf
+                a = Vn[L, mode[sel]]
+                bb = Vn[L + 1, mode[sel]]
+                val[j[sel], sel] = np.where(wj <= 1.0 + _SNAP, a + np.minimum(wj, 1.0) * (bb - a), BIG)
+            j = L + 1 - o
+            sel = np.flatnonzero((j >= 0) & (j < q_u))
+            if sel.size:
+                val[j[sel], sel] = BIG
+        return fuel_cost[k, cols][None, :] + val
+
     for k in range(n - 1, -1, -1):
         q = int(top[k]) + 1
         soc_rows = grids[k, :q]
-        row_pos = (soc_rows - lower[k]) / ds if state_independent else None
         cols = np.flatnonzero(st.include[k])
-        vals = values(k, transition(k, soc_rows, row_pos, cols), cols, q)
+        if state_independent:
+            q_u = int(last[k]) + 1  # uniform rows; a top row (if any) goes the general way
+            clip = st.clip_ok[k, cols]
+            if q == q_u and not clip.any():
+                vals = values(k, transition_uniform(k, q_u, cols), cols, q)
+                vals = vals + _state_cost(soc_final, soc_rows, soc0)[:, None]
+                V[k, :q] = np.minimum(vals, BIG)
+                continue
+            total = np.empty((q, cols.size))
+            plain = ~clip
+            total[:q_u, plain] = transition_uniform(k, q_u, cols[plain])
+            if clip.any():
+                row_pos = (soc_rows[:q_u] - lower[k]) / ds
+                total[:q_u, clip] = transition(k, soc_rows[:q_u], row_pos, cols[clip])
+            if q > q_u:
+                total[q_u:] = transition(k, soc_rows[q_u:], (soc_rows[q_u:] - lower[k]) / ds, cols)
+        else:
+            total = transition(k, soc_rows, None, cols)
+        vals = values(k, total, cols, q)
         vals = vals + _state_cost(soc_final, soc_rows, soc0)[:, None]
         V[k, :q] = np.minimum(vals, BIG)
     t_back = time.perf_counter() - t0
