@@ -68,7 +68,7 @@ def _topology_name(spec) -> str:
 
 def _one(args) -> dict:
     """Worker: sustain and free DP of one topology on shared candidates (picklable result)."""
-    spec, cycle, vehicle, grid, repeat, modes_wanted, keep_frames = args
+    spec, cycle, vehicle, grid, repeat, modes_wanted, keep_frames, options = args
     from .components.params import load_powertrain
     from .cycles import load_cycle
     from .dp import run_dp
@@ -85,7 +85,7 @@ def _one(args) -> dict:
     for mode in modes_wanted:
         # thesis needs both Pareto staircases; sustain and free share one set.
         reuse = candidates if mode != "thesis" else None
-        result = run_dp(topology, cyc, powertrain, soc_final=mode, grid=grid, candidates=reuse)
+        result = run_dp(topology, cyc, powertrain, soc_final=mode, grid=grid, candidates=reuse, **options)
         if mode != "thesis":
             candidates = result.candidates
         out["runs"][mode] = result.totals
@@ -169,6 +169,7 @@ def compare_topologies(
     accounting: bool = True,
     workers: int | None = None,
     keep_frames: bool = True,
+    **dp_options,
 ) -> CompareResult:
     """Run the DP on several topologies and compare them.
 
@@ -191,6 +192,9 @@ def compare_topologies(
         does not depend on it.
     keep_frames : bool
         Keep the per-step frames (for plots).
+    **dp_options
+        More keyword arguments of :func:`~hevpg_modes.dp.run_dp` (e.g.
+        ``shift_cost_g``), the same for every topology.
 
     Returns
     -------
@@ -220,7 +224,8 @@ def compare_topologies(
 
     # Topology objects hold mapping proxies (not picklable): send their plain data.
     specs = [t.to_dict() if isinstance(t, Topology) else t for t in topologies]
-    jobs = [(t, cycle, None if vehicle is None else str(vehicle), grid, repeat, modes, keep_frames) for t in specs]
+    jobs = [(t, cycle, None if vehicle is None else str(vehicle), grid, repeat, modes, keep_frames, dp_options)
+            for t in specs]
     if workers is None:
         workers = min(2, os.cpu_count() or 1, len(jobs))
     if workers > 1 and len(jobs) > 1:

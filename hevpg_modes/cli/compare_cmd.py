@@ -23,6 +23,8 @@ def register(subparsers) -> None:
                    help="objective of the main columns (default: sustain)")
     p.add_argument("--repeat", type=int, default=1, metavar="N", help="drive the cycle N times back to back")
     p.add_argument("--grid", default="default", choices=("coarse", "default", "fine"))
+    p.add_argument("--shift-cost", type=float, default=0.0, metavar="G",
+                   help="fixed cost per change of operating mode [g] (default 0)")
     p.add_argument("--workers", type=int, default=None, help="processes (default: up to 2)")
     p.add_argument("--json", action="store_true", help="print JSON on stdout")
     p.add_argument("--out", default=None, metavar="DIR", help="write CSV/JSON tables and plots into DIR")
@@ -36,7 +38,7 @@ def run(args: argparse.Namespace) -> int:
     log("hevpg compare: running the DP on each topology ...")
     result = compare_topologies(args.topologies, cycle=args.cycle, vehicle=args.vehicle, grid=args.grid,
                                 repeat=args.repeat, primary=args.soc_final, workers=args.workers,
-                                keep_frames=folder is not None)
+                                keep_frames=folder is not None, shift_cost_g=args.shift_cost)
     if folder is not None:
         powertrain = None
         if args.vehicle:
