@@ -176,8 +176,9 @@ class SimConfig:
         Cost of moving the engine torque away from its command, relative to
         1 for an MG: the engine keeps its command unless an MG saturates.
     braking_row_weight : float
-        Weight of the output row while braking: below every other row, since
-        the friction brakes take whatever regeneration does not.
+        Weight of the output row while braking (the friction brakes take
+        whatever regeneration does not); 1 = as while driving, which keeps
+        regeneration ahead of synchronisations.
     critical_margin_rad_s : float [rad/s]
     engine_torque_rate_nm_s : float [N m/s]
         Rate limit of the engine torque command.
@@ -211,7 +212,7 @@ class SimConfig:
     engine_rest_band_rad_s: float = 5.0
     idle_spin_down_1_s: float = 1.0
     critical_margin_rad_s: float = 25.0
-    braking_row_weight: float = 1e-4
+    braking_row_weight: float = 1.0
     engine_torque_weight: float = 1e4
     engine_torque_rate_nm_s: float = 300.0
     supervisor_period_s: float = 0.1
@@ -503,6 +504,8 @@ class _Allocator:
         self.row_cache: dict = {}
         self.solve_cache: dict = {}
         self.weight_cache: dict = {}
+        # the same gearbox with 100 times lighter component-free nodes, to tell ε-only couplings
+        self.probe = Gearbox(gearbox.topology, gearbox.free_node_inertia_kg_m2 / 100.0)
         self.scale = {"eng": inertias["engine"] * config.speed_row_weight,
                       "eng_relaxed": inertias["engine"] * config.relaxed_row_weight,
                       "eng_crank": inertias["engine"] * config.crank_row_weight,
@@ -519,39 +522,48 @@ class _Allocator:
         hit = self.row_cache.get(key)
         if hit is not None:
             return hit
-        names, xi_rows, t_rows = [], [], []
+        names, xi_rows, t_rows, probe_rows = [], [], [], []
+        probe = self.probe.state(state.clutches)
 
-        def add(name, xi_row, t_row, always=False):
+        def add(name, xi_row, fn, always=False):
             trial = np.vstack(xi_rows + [xi_row]) if xi_rows else xi_row[None, :]
             if always or _rank(trial) > len(xi_rows):
                 names.append(name)
                 xi_rows.append(xi_row)
-                t_rows.append(t_row)
+                t_rows.append(fn(state))
+                probe_rows.append(fn(probe))
 
-        A = state.A_star
+        slip_scale = self.scale["slip_fine" if fine_sync else "slip"]
         for clutch in sync:
             srow = self.gb.slip_row(state, clutch)
             if np.any(np.abs(srow) > 1e-12):
-                add("slip:" + clutch, srow, self.scale["slip_fine" if fine_sync else "slip"] * (srow @ state.Phi))
+                add("slip:" + clutch, srow, lambda st, r=srow: slip_scale * (r @ st.Phi))
         J_veh = self.gb.vehicle_inertia_kg_m2
-        out_t = (J_veh * A[OUT] - np.eye(4)[OUT]) * (self.cfg.braking_row_weight if braking else 1.0)
-        add("out", state.K[OUT], out_t, always=True)
+        out_w = self.cfg.braking_row_weight if braking else 1.0
+        add("out", state.K[OUT], lambda st: (J_veh * st.A_star[OUT] - np.eye(4)[OUT]) * out_w, always=True)
         if want_engine and not state.locked[ENG]:
-            add("eng", state.K[ENG], self.scale[critical] * A[ENG])
+            add("eng", state.K[ENG], lambda st: self.scale[critical] * st.A_star[ENG])
         if want_mgs:
             for i, name in ((MG1, "mg1"), (MG2, "mg2")):
                 if state.active[i] and not state.locked[i]:
-                    add(name, state.K[i], self.scale[name] * A[i])
+                    add(name, state.K[i], lambda st, i=i, name=name: self.scale[name] * st.A_star[i])
         if not sync:
             # an MG that idles (decoupled, e.g. on a gear with a free carrier) is spun down to
             # rest by its own inverter instead of coasting wherever the ε-inertia takes it
             for i, name in ((MG1, "mg1"), (MG2, "mg2")):
                 if not state.active[i] and not state.locked[i]:
-                    add("idle:" + name, state.K[i], self.scale["idle"] * A[i])
+                    add("idle:" + name, state.K[i], lambda st, i=i: self.scale["idle"] * st.A_star[i])
         if not state.active[ENG] and not state.locked[ENG]:
             # an engine that idles (decoupled) is brought to rest by an idling MG, if any
-            add("idle:engine", state.K[ENG], self.scale["idle"] * A[ENG])
+            add("idle:engine", state.K[ENG], lambda st: self.scale["idle"] * st.A_star[ENG])
         R_all = np.vstack(t_rows)
+        # Couplings that exist only through the small inertia of component-free nodes (they shrink
+        # with it: compared with a gearbox whose free nodes are 100 times lighter) are not used by
+        # the allocation -- in the real, quasi-static gearbox they carry no torque.
+        R_probe = np.vstack(probe_rows)
+        eps_only = (np.abs(R_probe) < 0.05 * np.abs(R_all)) & (np.abs(R_all) > 0)
+        eps_only[:, OUT] = False
+        R_all = np.where(eps_only, 0.0, R_all)
         # the main allocation never sees the idle rows: only helpers act on them
         main = [j for j, n in enumerate(names) if not n.startswith("idle:")]
         R = R_all[main]
@@ -952,9 +964,9 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
         Tvec, saturated = _box_lsq(alloc, key, Rm, b, T_base, u0, unknowns, bounds_lo, bounds_hi)
         delivered = float(Rm[i_out] @ Tvec) / out_scale
         if braking:
-            # While braking the powertrain neither drives nor regenerates more than asked: its torque
-            # is kept in [demand, 0] and the friction brakes (on the output shaft) take the rest.
-            pt_target = min(max(delivered, t_pt), 0.0)
+            # While braking the powertrain does not regenerate more than asked (the brakes cannot push);
+            # the friction brakes (on the output shaft) take what it does not absorb.
+            pt_target = max(delivered, t_pt)
             brake = t_pt - pt_target
             if abs(delivered - pt_target) > 1e-6 or brake < -1e-9:
                 _, Rm2, _, _, _, _, _ = alloc.rows(state, syncing, control_engine, want_mgs, critical, False,
