@@ -82,10 +82,17 @@ def _one(args) -> dict:
     out = {"name": topology.name, "runs": {}, "frames": {}}
     t0 = time.perf_counter()
     candidates = None
+    from .errors import InfeasibleCycleError
+
     for mode in modes_wanted:
         # thesis needs both Pareto staircases; sustain and free share one set.
         reuse = candidates if mode != "thesis" else None
-        result = run_dp(topology, cyc, powertrain, soc_final=mode, grid=grid, candidates=reuse, **options)
+        try:
+            result = run_dp(topology, cyc, powertrain, soc_final=mode, grid=grid, candidates=reuse, **options)
+        except InfeasibleCycleError as exc:
+            # Reported in the table; the other topologies still run.
+            out["errors"] = {**out.get("errors", {}), mode: str(exc)}
+            continue
         if mode != "thesis":
             candidates = result.candidates
         out["runs"][mode] = result.totals
@@ -128,14 +135,19 @@ class CompareResult:
     def to_frame(self) -> pd.DataFrame:
         """One row per topology with the main figures."""
         rows = []
+        nan = float("nan")
         for r in self.results:
             acc = r.get("accounting") or {}
             th = r.get("thesis") or {}
+            if "error" in r:
+                rows.append({"topology": r["topology"], "error": r["error"], "shortfall_steps": 0, "mode_shifts": 0})
+                continue
             rows.append({
                 "topology": r["topology"],
                 "total_fuel_g": r["total_fuel_g"],
                 "engine_fuel_g": r["engine_fuel_g"],
                 "soc_final": r["soc_final"],
+                "optimality_gap_pct": r.get("optimality_gap_pct", nan),
                 "saving_vs_first_pct": r["saving_vs_first_pct"],
                 "accounting_engine_fuel_g": acc.get("engine_fuel_g", np.nan),
                 "accounting_equivalent_fuel_g": acc.get("equivalent_fuel_g", np.nan),
@@ -151,6 +163,7 @@ class CompareResult:
                 "mode_shifts": r["mode_shifts"],
                 "l_100km": r["fuel_l_100km"],
                 "runtime_s": r["runtime_s"],
+                "error": "",
             })
         return pd.DataFrame(rows)
 
@@ -236,11 +249,19 @@ def compare_topologies(
         outs = [_one(j) for j in jobs]
     thesis = thesis_table_3_3()
     results, frames = [], {}
-    first = outs[0]["runs"][primary]["total_fuel_g"] if outs else float("nan")
-    first_acc = outs[0]["runs"].get("free", {}).get("total_fuel_g", float("nan")) if outs else float("nan")
-    thesis_first = thesis.get(outs[0]["name"], {}).get("total_fuel_g", float("nan")) if outs else float("nan")
+    nan = float("nan")
+    first = outs[0]["runs"].get(primary, {}).get("total_fuel_g", nan) if outs else nan
+    first_acc = outs[0]["runs"].get("free", {}).get("total_fuel_g", nan) if outs else nan
+    thesis_first = thesis.get(outs[0]["name"], {}).get("total_fuel_g", nan) if outs else nan
     for o in outs:
+        if primary not in o["runs"]:
+            results.append({"topology": o["name"], "error": o.get("errors", {}).get(primary, "failed"),
+                            "runtime_s": o["runtime_s"]})
+            frames[o["name"]] = o["frames"]
+            continue
         main = dict(o["runs"][primary])
+        if o.get("errors"):
+            main["errors"] = o["errors"]
         main["saving_vs_first_pct"] = _saving(first, main["total_fuel_g"])
         wheel = main["wheel_energy_kj"]
         main["missed_energy_fuel_g"] = (main["missed_wheel_energy_kj"] / wheel * main["total_fuel_g"]
@@ -282,6 +303,9 @@ def format_table(result: CompareResult) -> str:
         return format(v, fmt) if v == v else "-"
 
     for _, r in f.iterrows():
+        if isinstance(r.get("error"), str) and r["error"]:
+            lines.append(f"{r['topology']:<10} error: {r['error']}")
+            continue
         flag = "*" if r["shortfall_steps"] > 0 else " "
         lines.append(
             f"{r['topology'] + flag:<10} {num(r['total_fuel_g'], '10.1f')} {num(r['saving_vs_first_pct'], '7.2f')} │ "

@@ -308,3 +308,14 @@ def test_cli_errors_are_one_line(capsys):
     assert main(["dp", "--topology", "no-such-topology"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "TopologyError" in err[0]
+
+
+def test_compare_reports_a_failing_topology_and_goes_on(short_cycle, two_pg):
+    from hevpg_modes.compare import compare_topologies, format_table
+
+    # charge-sustaining to 0.9 in 130 s is impossible: an error row, not a crash
+    result = compare_topologies(["1PG-1", two_pg], cycle=short_cycle, grid="coarse", workers=1,
+                                accounting=False, keep_frames=False, soc_target=0.9)
+    assert [r["topology"] for r in result.results] == ["1PG-1", "test-2PG"]
+    assert all("cannot be met" in r["error"] for r in result.results)
+    assert "error:" in format_table(result)
