@@ -179,6 +179,13 @@ class SimConfig:
         Weight of the output row while braking (the friction brakes take
         whatever regeneration does not); 1 = as while driving, which keeps
         regeneration ahead of synchronisations.
+    friction_brake_weight : float
+        Cost of friction-brake torque relative to 1 for an MG torque: while
+        braking the brake is an unknown of the allocation, used where
+        regeneration cannot take the demand.
+    hold_row_weight : float
+        Weight of the output row while the brakes hold the car at rest
+        (whatever torque the MGs put on the output is held).
     critical_margin_rad_s : float [rad/s]
     engine_torque_rate_nm_s : float [N m/s]
         Rate limit of the engine torque command.
@@ -213,6 +220,8 @@ class SimConfig:
     idle_spin_down_1_s: float = 1.0
     critical_margin_rad_s: float = 25.0
     braking_row_weight: float = 1.0
+    hold_row_weight: float = 1e-4
+    friction_brake_weight: float = 1e4
     engine_torque_weight: float = 1e4
     engine_torque_rate_nm_s: float = 300.0
     supervisor_period_s: float = 0.1
@@ -516,7 +525,7 @@ class _Allocator:
                       "slip_fine": inertias["engine"] * config.speed_row_weight}
 
     def rows(self, state: GearState, sync: tuple, want_engine: bool, want_mgs: bool, critical: str,
-             braking: bool, fine_sync: bool = False):
+             braking: str = "drive", fine_sync: bool = False):
         """Rows (in torque space, scaled) chosen by priority and rank; cached."""
         key = (state.clutches, sync, want_engine, want_mgs, critical, braking, fine_sync)
         hit = self.row_cache.get(key)
@@ -539,8 +548,14 @@ class _Allocator:
             if np.any(np.abs(srow) > 1e-12):
                 add("slip:" + clutch, srow, lambda st, r=srow: slip_scale * (r @ st.Phi))
         J_veh = self.gb.vehicle_inertia_kg_m2
-        out_w = self.cfg.braking_row_weight if braking else 1.0
-        add("out", state.K[OUT], lambda st: (J_veh * st.A_star[OUT] - np.eye(4)[OUT]) * out_w, always=True)
+        out_w = {"drive": 1.0, "brake": self.cfg.braking_row_weight, "hold": self.cfg.hold_row_weight}[braking]
+        if braking == "brake":
+            # braking: the row is the vehicle's deceleration, J_veh ω̇_out = demand - road load, and the
+            # friction brake (the output column) is an unknown too; regeneration is preferred (§5)
+            add("out", state.K[OUT], lambda st: J_veh * st.A_star[OUT] * out_w, always=True)
+        else:
+            # the torque the gearbox delivers to the vehicle, J_veh ω̇_out - T_ext
+            add("out", state.K[OUT], lambda st: (J_veh * st.A_star[OUT] - np.eye(4)[OUT]) * out_w, always=True)
         if want_engine and not state.locked[ENG]:
             add("eng", state.K[ENG], lambda st: self.scale[critical] * st.A_star[ENG])
         if want_mgs:
@@ -564,6 +579,11 @@ class _Allocator:
         eps_only = (np.abs(R_probe) < 0.05 * np.abs(R_all)) & (np.abs(R_all) > 0)
         eps_only[:, OUT] = False
         R_all = np.where(eps_only, 0.0, R_all)
+        if braking == "brake":
+            # the friction brake (an unknown while braking) serves the driver only, never a slip
+            for j, n in enumerate(names):
+                if n.startswith("slip:"):
+                    R_all[j, OUT] = 0.0
         # the main allocation never sees the idle rows: only helpers act on them
         main = [j for j, n in enumerate(names) if not n.startswith("idle:")]
         R = R_all[main]
@@ -585,6 +605,7 @@ class _Allocator:
         engine_needed = _rank(R[:, mgs + [ENG]]) > rank_mg if not state.locked[ENG] else False
         hit = (tuple(names), R, tuple(mgs), engine_needed, helper, np.array(main), tuple(names[j] for j in main))
         weights = np.ones(4)
+        weights[OUT] = self.cfg.friction_brake_weight
         if not engine_needed:
             # the engine follows its command; it gives way (torque reduced) only when the MGs
             # saturate, e.g. MG1 unable to react its torque at high speed
@@ -869,7 +890,9 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
         # stops is cut at once, one that it keeps running stays fuelled)
         engine_on = modes[mode_idx][1] and not state.locked[ENG]
         fuelled = engine_on and w_min_on <= w_e <= w_max_e and not state.locked[ENG]
-        goal_te = max(sp_.engine_torque_nm, 0.0) if fuelled else 0.0
+        # an engine that no actuator reacts in this state (an intermediate state of a synchronisation,
+        # an idle engine) is kept fuelled at zero torque rather than raced
+        goal_te = max(sp_.engine_torque_nm, 0.0) if fuelled and state.active[ENG] else 0.0
         step_te = cfg.engine_torque_rate_nm_s * dt
         t_e_cmd = min(max(goal_te, t_e_cmd - step_te), t_e_cmd + step_te) if fuelled else 0.0
         if fuelled:
@@ -913,10 +936,13 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
         t_road = resistance_n(v, seg) * r / fd
         stopped = w_out < 1e-3 and t_dem <= 0.0
         t_pt = 0.0 if stopped else t_dem
-        braking = t_pt < 0.0
-        out_scale = cfg.braking_row_weight if braking else 1.0
+        # output row: driving, braking (friction brakes take what regeneration does not), or held
+        # at rest by the brakes (any torque is held: synchronisations may use the MGs freely)
+        braking = "hold" if stopped else ("brake" if t_pt < 0.0 else "drive")
+        out_scale = {"drive": 1.0, "brake": cfg.braking_row_weight, "hold": cfg.hold_row_weight}[braking]
         # the last approach of a synchronisation is done at high priority (no overshoot through zero)
-        fine_sync = bool(syncing) and prev_slips is not None and min(abs(x) for x in prev_slips) < cfg.sync_fine_band_rad_s
+        fine_sync = bool(syncing) and ((prev_slips is not None and max(abs(x) for x in prev_slips)
+                                        < cfg.sync_fine_band_rad_s) or w_e > w_max_e - cfg.critical_margin_rad_s)
         names, Rm, mg_idx, engine_needed, helper, main_rows, main_names = alloc.rows(
             state, syncing, control_engine, want_mgs, critical, braking, fine_sync)
         eng_scale = alloc.scale[critical]
@@ -927,7 +953,7 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
         b = []
         for name in names:
             if name == "out":
-                b.append(out_scale * t_pt)
+                b.append(out_scale * (t_pt - t_road if braking == "brake" else t_pt))
             elif name == "eng":
                 b.append(eng_scale * a_eng)
             elif name.startswith("slip:"):
@@ -961,24 +987,14 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
         b_all = b
         b = b_all[main_rows]
         T_base = list(T)  # road load, engine command, helper torques
+        if braking == "brake":
+            unknowns.append(OUT)
+            bounds_lo[OUT], bounds_hi[OUT] = -t_road - 1e6, -t_road
+            u0[OUT] = -t_road
         Tvec, saturated = _box_lsq(alloc, key, Rm, b, T_base, u0, unknowns, bounds_lo, bounds_hi)
-        delivered = float(Rm[i_out] @ Tvec) / out_scale
-        if braking:
-            # While braking the powertrain does not regenerate more than asked (the brakes cannot push);
-            # the friction brakes (on the output shaft) take what it does not absorb.
-            pt_target = max(delivered, t_pt)
-            brake = t_pt - pt_target
-            if abs(delivered - pt_target) > 1e-6 or brake < -1e-9:
-                _, Rm2, _, _, _, _, _ = alloc.rows(state, syncing, control_engine, want_mgs, critical, False,
-                                                   fine_sync)
-                key2 = (state.clutches, syncing, control_engine, want_mgs, critical, False, fine_sync)
-                T2 = list(T_base)
-                T2[OUT] = -t_road + brake
-                b2 = b.copy()
-                b2[i_out] = pt_target
-                Tvec, sat2 = _box_lsq(alloc, key2, Rm2, b2, T2, u0, unknowns, bounds_lo, bounds_hi)
-                saturated = saturated or sat2
-                delivered = float(Rm2[i_out] @ Tvec)
+        delivered = float(J_veh * (state.A_star[OUT] @ Tvec) - Tvec[OUT])
+        if braking == "brake":
+            brake = float(Tvec[OUT] + t_road)
         T = Tvec.tolist()
         if stopped:
             brake = min(t_dem, 0.0)
@@ -988,7 +1004,7 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
         xi_new = xi + dt * (state.Phi @ Tvec)
         hold = 0.0
         w_out_new = float(state.K[OUT] @ xi_new)
-        if w_out_new < 0.0:
+        if w_out_new < 0.0 or (stopped and w_out_new > 0.0):
             # the brakes hold the vehicle at rest: an impulse on the output node
             ke0 = state.kinetic_energy_j(xi_new)
             lam = -w_out_new / state.A_star[OUT, OUT]
