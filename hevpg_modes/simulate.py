@@ -48,18 +48,22 @@ how the torque interruption is filled.
 
 Inner controllers
 -----------------
-A resolved-acceleration allocation, exact for every mode: the engine gets its
-torque command (clipped to its full-load curve, zero when unfuelled), and the
-MG torques solve, in priority order, (1) slip decay during synchronisation,
-(2) the engine speed loop -- a PI in acceleration form on the engine speed
-wherever the clutch state leaves it free (that is MG1 regulating the engine
-speed in the split modes), (3) the output-shaft torque demand -- the MG that
-fills the remaining wheel torque (MG2), (4) MG speed set-points in 3-DoF
-states; in the least-norm sense from the policy's MG torques where the MGs
-are redundant (2EV, fixed gear with two MGs).  When an MG saturates it is
-fixed at its limit and the rest is re-solved (speed rows weigh more than the
-output torque, so a shortfall lands on the vehicle, not on the engine speed).
-Negative demand goes to regeneration first, the rest to the friction brakes.
+A resolved-acceleration torque allocation, exact for every mode type: the
+engine gets its torque command (rate-limited, clipped to its full-load curve,
+zero when unfuelled) and the MG torques solve, by bounded weighted least
+squares, the rows the clutch state leaves independent: the slips being
+synchronised, the output (the torque delivered to the vehicle; while braking
+the vehicle's deceleration with the friction brake as one more unknown), the
+engine speed loop -- a PI in acceleration form wherever the engine speed is
+free, which in a split mode is MG1 regulating the engine speed while MG2
+fills the remaining wheel torque -- and MG speed set-points in 3-DoF states.
+Where the MGs are redundant (2EV, a fixed gear with two MGs) the least-norm
+split from the policy's MG torques is used.  Weights only matter when an MG
+saturates: a fuelled engine near its speed limits or an engine at rest is
+critical, the output comes next, engine speed changes and synchronisations
+last.  MGs that idle in the state act only on their own rows, and couplings
+that exist only through the inertia of component-free nodes are not used.
+See ``docs/simulation.md`` §5.
 
 References
 ----------
@@ -691,8 +695,6 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
         rl_c = 0.5 * veh.air_density_kg_m3 * veh.drag_coefficient * veh.frontal_area_m2
     grade = np.broadcast_to(np.asarray(cycle.grade_rad, dtype=float), t_ref.shape)
     grade_force = (m * g * np.sin(grade)).tolist()
-    if veh.uses_road_load_coefficients or not np.any(grade):
-        pass
 
     def resistance_n(v: float, k: int) -> float:
         f = rl_c * v * v + grade_force[k]
@@ -752,7 +754,6 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
     drv_int = 0.0
     soc = float(pt.initial_soc)
     soc_seen = soc
-    prev_fuelled = False
     v_filt, tdem_filt = 0.0, 0.0
     prev_slips = None
     sup_every = max(1, int(round(cfg.supervisor_period_s / dt)))
@@ -983,7 +984,6 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
         saturated = False
         brake = 0.0
         key = (state.clutches, syncing, control_engine, want_mgs, critical, braking, fine_sync)
-        i_out = main_names.index("out")
         b_all = b
         b = b_all[main_rows]
         T_base = list(T)  # road load, engine command, helper torques
@@ -1049,7 +1049,6 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
         R_["hold_loss_j"][k] = hold
         R_["soc_seen"][k] = soc_seen
         xi = xi_new
-        prev_fuelled = fuelled
         if not np.all(np.isfinite(xi)) or abs(float(xi @ xi)) > 1e12:
             raise SimulationError(f"simulation diverged at t = {t:.2f} s in clutch state {state.label}")
         if (k + 1) % steps_per_chunk == 0:

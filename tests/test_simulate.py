@@ -51,6 +51,19 @@ TWO_GEAR = {
     "final_drive": 3.95,
 }
 
+# A three-gear layout (all ratios 2) with free sun and carrier nodes and a
+# 3-DoF state; used in docs/simulation.md as a robustness case.
+THREE_GEAR = {
+    "name": "test-3pg",
+    "gears": [{"name": "PG1", "ring_to_sun": 2}, {"name": "PG2", "ring_to_sun": 2}, {"name": "PG3", "ring_to_sun": 2}],
+    "components": {"engine": "PG1.R", "mg1": "PG1.S", "mg2": "PG3.S", "output": "PG3.R"},
+    "links": [["PG1.C", "PG2.R"], ["PG2.C", "PG3.R"]],
+    "clutches": {"CL1": ["PG2.S", "ground"], "CL2": ["PG1.R", "ground"], "CL3": ["PG3.C", "ground"],
+                 "CL4": ["PG2.S", "PG3.C"]},
+    "final_drive": 3.95,
+}
+LAYOUTS = {"test-2pg": TWO_GEAR, "test-3pg": THREE_GEAR}
+
 
 @pytest.fixture(scope="module")
 def powertrain():
@@ -80,13 +93,13 @@ def table_run(prius, short_cycle, rule_frame, powertrain):
 
 
 # ----------------------------------------------------------------- gearbox model
-@pytest.mark.parametrize("layout", ["1PG-1", "test-2pg"])
+@pytest.mark.parametrize("layout", ["1PG-1", "test-2pg", "test-3pg"])
 def test_numeric_a_star_equals_the_thesis_route(layout):
     """The simulation's float A* = K (Nᵀ J N)⁻¹ Kᵀ equals the foundation's A = M A_o Mᵀ route.
 
     Tolerance 1e-9: float inversion of matrices with entries of order 1-10.
     """
-    topo = load_topology(layout) if layout == "1PG-1" else make_topology(TWO_GEAR)
+    topo = load_topology(layout) if layout == "1PG-1" else make_topology(LAYOUTS[layout])
     eps = 0.01
     gb = Gearbox(topo, eps)
     for state in all_states(topo):
