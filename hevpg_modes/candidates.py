@@ -702,7 +702,8 @@ class StepInfo:
         Output torque the candidates deliver in traction (the demand, or the
         capability where the demand exceeds it); the demand in braking.
     capability_nm : array [N m]
-        Largest output torque of any mode on the grid (battery limits aside).
+        Largest output torque of any mode on the grid (battery limits aside),
+        computed where no mode meets the demand (NaN elsewhere).
     shortfall_nm : array [N m]
         ``demand - delivered`` in traction (>= 0).
     feasible : array of bool
@@ -908,32 +909,49 @@ def generate_candidates(
     w_out = demand.output_speed_rad_s
     t_dem = demand.output_torque_demand_nm
     braking = t_dem < 0.0
-    # ---- traction capability and delivered target
-    capability, cap_mode = _capability(modes, powertrain, w_out, grid)
-    target = np.where(braking, t_dem, np.minimum(t_dem, capability))
-    short = ~braking & (t_dem > capability + 1e-9)
-    # Deliver a hair inside the capability so that the LP optimum stays on the grid.
-    target = np.where(short, capability - 1e-9 * (1.0 + np.abs(capability)), target)
+    # ---- first try the demand itself
+    target = t_dem.copy()
+    per_mode = [_evaluate_all_steps(mode, powertrain, w_out, target, braking, grid, chunk_points) for mode in modes]
+
+    def any_feasible_now():
+        found = np.zeros(n, dtype=bool)
+        for blocks in per_mode:
+            found |= np.isfinite(blocks["fuel_rate_g_s"]).any(axis=1)
+        return found
+
+    # ---- where no mode meets the demand: the capability (exact LP over the actuator
+    # torque limits, maximised over the free-speed grid) and who gives it
+    capability = np.full(n, np.nan)
     reasons = [""] * n
-    feasible_step = np.isfinite(target) & ~(~braking & (capability < -1e-9))
-    for k in np.flatnonzero(short & feasible_step):
-        reasons[k] = (
-            f"demand {t_dem[k]:.1f} N m exceeds the capability {capability[k]:.1f} N m; "
-            + _limit_reason(modes[cap_mode[k]], powertrain, w_out[k], target[k], grid)
-        )
-    for k in np.flatnonzero(~feasible_step):
-        reasons[k] = "no operating mode is admissible at this speed (speed limits)"
+    feasible_step = np.ones(n, dtype=bool)
+    short = np.zeros(n, dtype=bool)
+    unmet = np.flatnonzero(~any_feasible_now())
+    if unmet.size:
+        cap, cap_mode = _capability(modes, powertrain, w_out[unmet], grid)
+        capability[unmet] = cap
+        ok = np.isfinite(cap) & (braking[unmet] | (cap >= -1e-9))
+        for idx in np.flatnonzero(~ok):
+            reasons[unmet[idx]] = "no operating mode is admissible at this speed (speed limits)"
+        feasible_step[unmet[~ok]] = False
+        over = ok & ~braking[unmet] & (t_dem[unmet] > cap + 1e-9)
+        rows = unmet[over]
+        if rows.size:
+            # Deliver a hair inside the capability so that the LP optimum stays on the grid.
+            target[rows] = np.maximum(cap[over] - 1e-9 * (1.0 + np.abs(cap[over])), 0.0)
+            short[rows] = True
+            for idx, k in zip(np.flatnonzero(over), rows):
+                reasons[k] = (
+                    f"demand {t_dem[k]:.1f} N m exceeds the capability {cap[idx]:.1f} N m; "
+                    + _limit_reason(modes[cap_mode[idx]], powertrain, w_out[k], target[k], grid)
+                )
+            for mi, mode in enumerate(modes):
+                sub = _evaluate_all_steps(mode, powertrain, w_out[rows], target[rows], braking[rows], grid,
+                                          chunk_points)
+                per_mode[mi] = _replace_rows(per_mode[mi], rows, sub)
     target = np.where(feasible_step, target, 0.0)
 
-    per_mode = []
-    for mode in modes:
-        blocks = _evaluate_all_steps(mode, powertrain, w_out, target, braking, grid, chunk_points)
-        per_mode.append(blocks)
-
     # ---- steps where nothing is feasible at the target (battery limits): bisect
-    any_feasible = np.zeros(n, dtype=bool)
-    for blocks in per_mode:
-        any_feasible |= np.isfinite(blocks["fuel_rate_g_s"]).any(axis=1)
+    any_feasible = any_feasible_now()
     redo = np.flatnonzero(~any_feasible & feasible_step & ~braking & (target > 0))
     if redo.size:
         lo_t = np.zeros(redo.size)
@@ -956,9 +974,7 @@ def generate_candidates(
         for mi, mode in enumerate(modes):
             sub = _evaluate_all_steps(mode, powertrain, w_out[redo], target[redo], braking[redo], grid, chunk_points)
             per_mode[mi] = _replace_rows(per_mode[mi], redo, sub)
-        any_feasible[:] = False
-        for blocks in per_mode:
-            any_feasible |= np.isfinite(blocks["fuel_rate_g_s"]).any(axis=1)
+        any_feasible = any_feasible_now()
     still = np.flatnonzero(~any_feasible)
     for k in still:
         if not reasons[k]:
