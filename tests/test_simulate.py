@@ -13,6 +13,8 @@ import numpy as np
 import pandas as pd
 import pytest
 import sympy as sp
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from hevpg_modes.classify import all_states
 from hevpg_modes.cli import main
@@ -128,6 +130,25 @@ def test_lock_up_conserves_momentum_and_release_is_continuous():
     assert locked.kinetic_energy_j(xi_new) <= free.kinetic_energy_j(xi) + 1e-9  # lock-up dissipates
     back = gb.projection(locked, free) @ xi_new
     np.testing.assert_allclose(gb.node_speeds(free, back), w_new, atol=1e-9)
+
+
+@settings(max_examples=60)
+@given(st.integers(0, 7), st.integers(0, 7), st.lists(st.floats(-300, 300), min_size=6, max_size=6))
+def test_projection_between_any_two_states(i, j, speeds):
+    """For any pair of clutch states: mapping ξ conserves N₊ᵀ J ω and never adds kinetic energy;
+    a pure release (new ⊇ old speeds) changes no speed."""
+    topo = make_topology(TWO_GEAR)
+    gb = Gearbox(topo, 0.01)
+    states = all_states(topo)
+    old, new = gb.state(states[i]), gb.state(states[j])
+    xi = np.array(speeds[: old.n_free])
+    xi_new = gb.projection(old, new) @ xi
+    w_old, w_new = gb.node_speeds(old, xi), gb.node_speeds(new, xi_new)
+    np.testing.assert_allclose(new.node_map.T @ (gb.J * w_new), new.node_map.T @ (gb.J * w_old),
+                               atol=1e-8 * (1 + np.abs(w_old).max()))
+    assert new.kinetic_energy_j(xi_new) <= old.kinetic_energy_j(xi) * (1 + 1e-12) + 1e-9
+    if set(states[j]) <= set(states[i]):
+        np.testing.assert_allclose(w_new, w_old, atol=1e-8 * (1 + np.abs(w_old).max()))
 
 
 # ----------------------------------------------------------------- settings and policies
@@ -274,6 +295,24 @@ def test_two_gear_layout_synchronises_a_free_carrier(short_cycle, powertrain):
     assert res.summary["speed_rms_followable_kmh"] < 1.0
 
 
+def test_step_size_converges(prius, rule_frame, powertrain):
+    """60 s of US06: 20 ms and 5 ms steps agree (speed RMS within 0.05 km/h, fuel within 1%)."""
+    c = load_cycle("us06")
+    cycle = DriveCycle("us06-60s", c.time_s[:61], c.speed_m_s[:61])
+    frame = rule_frame.iloc[:60]
+    coarse = simulate(prius, cycle, TimeTablePolicy(frame, prius), powertrain, SimConfig(dt_s=0.02))
+    fine = simulate(prius, cycle, TimeTablePolicy(frame, prius), powertrain, SimConfig(dt_s=0.005))
+    assert coarse.summary["speed_rms_kmh"] == pytest.approx(fine.summary["speed_rms_kmh"], abs=0.05)
+    assert coarse.summary["total_fuel_g"] == pytest.approx(fine.summary["total_fuel_g"], rel=0.01)
+
+
+def test_plots_are_written(table_run, tmp_path):
+    from hevpg_modes.plots.sim_plots import plot_sim_result
+
+    paths = plot_sim_result(table_run, tmp_path)
+    assert len(paths) == 3 and all(p.exists() and p.stat().st_size > 10_000 for p in paths)
+
+
 def test_speed_tracking_separates_shortfall_episodes():
     t = np.arange(0, 10, 0.1)
     err = np.where((t > 3) & (t < 6), 3.0, 0.1)
@@ -390,3 +429,13 @@ def test_us06_fuel_within_5_percent_of_the_dp(preset, dp_runs):
 def test_us06_feedback_supervisor_follows(preset, dp_runs):
     res, _ = dp_runs(preset, "feedback")
     assert res.summary["speed_rms_followable_kmh"] < 1.0
+
+
+@pytest.mark.slow
+def test_cli_all_table(capsys):
+    assert main(["simulate", "--all", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    rows = {r["topology"]: r for r in data["rows"]}
+    assert set(rows) == {p for p in THESIS_PRESETS if p in preset_names()}
+    for r in rows.values():
+        assert abs(r["fuel_vs_dp_percent"]) < 5 and "thesis_total_fuel_g" in r
