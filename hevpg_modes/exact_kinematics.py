@@ -336,21 +336,70 @@ def component_inertias(final_drive="3.95", overrides: Mapping[str, object] | Non
     vehicle reflected through ``final_drive``); they enter the static ``A*``
     and so the *coupled* test, exactly as in :func:`classify_state`.
     """
+    return _component_inertias(str(final_drive), tuple(sorted((k, str(v)) for k, v in (overrides or {}).items())))
+
+
+@lru_cache(maxsize=16)
+def _component_inertias(final_drive: str, overrides: tuple) -> tuple[Fraction, ...]:
     import sympy as sp
 
-    values = default_inertias(sp.Rational(str(final_drive)))
-    for k, v in (overrides or {}).items():
-        values[k] = sp.Rational(str(v))
+    values = default_inertias(sp.Rational(final_drive))
+    for k, v in overrides:
+        values[k] = sp.Rational(v)
     return tuple(Fraction(int(sp.Rational(values[c]).p), int(sp.Rational(values[c]).q)) for c in COMPONENTS)
+
+
+def _reduce(basis: list, v: Sequence[int]):
+    """Reduce ``v`` by an echelon ``basis`` of ``(pivot, row)``; None if ``v`` depends on it.
+
+    Each row of ``basis`` is zero at the pivots of the rows before it (it was
+    reduced by them when added), so one pass in insertion order clears every
+    pivot of ``v``.
+    """
+    v = list(v)
+    for p, b in basis:
+        x = v[p]
+        if x:
+            bp = b[p]
+            v = [bp * a - x * c for a, c in zip(v, b)]
+    for p, x in enumerate(v):
+        if x:
+            return p, v
+    return None
 
 
 def _greedy_rows(rows: Sequence[Sequence], start: Sequence[int], candidates: Sequence[int]) -> list[int]:
     """Indices picked left to right while they raise the rank (start always kept)."""
-    chosen = list(start)
-    for i in candidates:
-        if rank([rows[j] for j in chosen + [i]]) > len(chosen):
+    basis: list = []
+    chosen = []
+    for i in list(start) + list(candidates):
+        red = _reduce(basis, rows[i])
+        if red is not None:
+            basis.append(red)
+            chosen.append(i)
+        elif i in start:
             chosen.append(i)
     return chosen
+
+
+def _rank_rows(rows: Sequence[Sequence[int]]) -> int:
+    basis: list = []
+    for v in rows:
+        red = _reduce(basis, v)
+        if red is not None:
+            basis.append(red)
+    return len(basis)
+
+
+def _rank2(a: Sequence[int], b: Sequence[int]) -> int:
+    """Rank of two integer vectors (``r_xy`` of MODE_TYPES.md)."""
+    i = next((k for k, x in enumerate(a) if x), None)
+    if i is None:
+        return 1 if any(b) else 0
+    if not any(b):
+        return 1
+    ai, bi = a[i], b[i]
+    return 1 if all(ai * y == bi * x for x, y in zip(a, b)) else 2
 
 
 def _controls(V, active, locked, hold_engine: bool):
@@ -363,7 +412,7 @@ def _controls(V, active, locked, hold_engine: bool):
     Vs = list(V)
     if hold_engine:
         row = V[_ENG]
-        if any(row) and rank([V[_OUT], row]) == 2:
+        if any(row) and _rank2(V[_OUT], row) == 2:
             basis = nullspace([row], len(row))  # f x (f-1) as columns
             Vs = [tuple(sum(v[k] * b[k] for k in range(len(v))) for b in basis) for v in V]
     locked2 = tuple(not any(v) for v in Vs)
@@ -392,11 +441,14 @@ def _controls(V, active, locked, hold_engine: bool):
     if not any(Z[0]):
         return None
     m = len(sub)
+    basis = [_reduce([], Z[0])]
     coords = [0]
     for pos in range(1, len(act_idx)):
         if len(coords) == m:
             break
-        if rank([Z[j] for j in coords + [pos]]) > len(coords):
+        red = _reduce(basis, Z[pos])
+        if red is not None:
+            basis.append(red)
             coords.append(pos)
     if len(coords) < m:
         return None
@@ -469,6 +521,15 @@ def key_class_cache(inertias: tuple[Fraction, ...], max_dof: int) -> dict:
     return _KEY_CACHES.setdefault((inertias, max_dof), {})
 
 
+@lru_cache(maxsize=16)
+def _integer_weights(inertias: tuple[Fraction, ...]) -> tuple[int, ...]:
+    """Inertias times the lcm of their denominators (positive integers, same ratios)."""
+    den = 1
+    for w in inertias:
+        den = lcm(den, w.denominator)
+    return tuple(int(w * den) for w in inertias)
+
+
 def _classify_key(key, inertias, max_dof) -> KeyClass:
     r = len(key)
     V = [tuple(key[i][c] for i in range(r)) for c in range(4)]  # component rows of K = Bᵀ
@@ -478,10 +539,7 @@ def _classify_key(key, inertias, max_dof) -> KeyClass:
         # A*[out, x] = b_outᵀ G⁻¹ b_x with G = Σ_c I_c b_c b_cᵀ (positive definite).
         # Integer weights (inertias times a common denominator) and Cramer's
         # rule: z = det(G) G⁻¹ b_out, so A*[out, x] ≠ 0  <=>  z · b_x ≠ 0.
-        den = 1
-        for w in inertias:
-            den = lcm(den, w.denominator)
-        weights = [int(w * den) for w in inertias]
+        weights = _integer_weights(inertias)
         G = [[sum(weights[c] * key[i][c] * key[j][c] for c in range(4)) for j in range(r)] for i in range(r)]
         b = V[_OUT]
         z = [_det([[b[i] if j == col else G[i][j] for j in range(r)] for i in range(r)]) for col in range(r)]
@@ -490,7 +548,7 @@ def _classify_key(key, inertias, max_dof) -> KeyClass:
         coupled[_OUT] = True
 
     def rr(x: str, y: str) -> int:
-        return rank([V[COMPONENTS.index(x)], V[COMPONENTS.index(y)]])
+        return _rank2(V[COMPONENTS.index(x)], V[COMPONENTS.index(y)])
 
     series_mg = None
     if not locked[_ENG] and not coupled[_ENG]:
@@ -502,7 +560,7 @@ def _classify_key(key, inertias, max_dof) -> KeyClass:
     if series_mg:
         active[_ENG] = True
         active[COMPONENTS.index(series_mg)] = True
-    dof = rank([V[i] for i in range(4) if active[i]])
+    dof = _rank_rows([V[i] for i in range(4) if active[i]])
     common = dict(dof=dof, locked=locked, coupled=tuple(coupled), active=tuple(active), series_mg=series_mg)
     reason = ""
     if locked[_OUT]:
