@@ -268,3 +268,50 @@ def test_demand_beyond_capability_is_capped_and_explained(powertrain):
     split = cs.modes[0]
     t = split.data["output_torque_nm"][k, : split.count[k]]
     assert np.allclose(t, cs.info.delivered_target_nm[k])
+
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from strategies import topologies  # noqa: E402
+
+
+@settings(max_examples=12)
+@given(topologies(max_gears=2, max_clutches=3))
+def test_random_layouts_give_admissible_balanced_candidates(topology):
+    # Whatever the layout: every candidate respects the limits, the gearbox
+    # balances power, and battery power is the machines' electrical power.
+    powertrain = load_powertrain()
+    modes = operating_modes(topology)
+    c = load_cycle("us06")
+    cycle = DriveCycle("slice", c.time_s[15:41], c.speed_m_s[15:41])
+    d = step_demand(cycle, powertrain)
+    cs = generate_candidates(modes, powertrain, d, GRIDS["coarse"])
+    for mc in cs.modes:
+        res = {k: v for k, v in mc.data.items()}
+        res["feasible"] = np.isfinite(res["fuel_rate_g_s"])
+        _check_limits(mc.mode, res, powertrain)
+        ok = res["feasible"]
+        w_out = np.broadcast_to(d.output_speed_rad_s[:, None], ok.shape)
+        mech = sum(np.nan_to_num(res[f"{x}_torque_nm"] * res[f"{x}_speed_rad_s"]) for x in ("engine", "mg1", "mg2"))
+        assert np.allclose(mech[ok], (res["output_torque_nm"] * w_out)[ok], atol=1e-5)
+        assert np.allclose(res["battery_power_w"][ok], (res["mg1_power_w"] + res["mg2_power_w"])[ok])
+    # delivered never exceeds the demand in traction, never below it in braking
+    t = cs.info.delivered_target_nm
+    dem = d.output_torque_demand_nm
+    assert np.all(np.where(cs.info.braking, t >= dem - 1e-9, t <= dem + 1e-9) | ~cs.info.feasible)
+
+
+@given(st.integers(0, 10_000))
+@settings(max_examples=25)
+def test_pareto_front_kept_points_dominate_the_dropped(seed):
+    rng = np.random.default_rng(seed)
+    fuel = np.where(rng.random((3, 40)) < 0.1, np.inf, rng.uniform(0, 2, (3, 40)))
+    power = rng.uniform(-5e4, 5e4, (3, 40))
+    keep = pareto_mask(fuel, power)
+    for r in range(3):
+        kf, kp = fuel[r, keep[r]], power[r, keep[r]]
+        for i in np.flatnonzero(np.isfinite(fuel[r]) & ~keep[r]):
+            assert np.any((kf <= fuel[r, i]) & (kp <= power[r, i]))
+        for i in range(kf.size):  # kept points do not dominate each other
+            assert not np.any((kf <= kf[i]) & (kp <= kp[i]) & ((kf < kf[i]) | (kp < kp[i])))
