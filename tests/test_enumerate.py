@@ -212,8 +212,6 @@ def test_smallest_clutch_sets_against_brute_force():
                 lab = en.join(lab, *cands[c], n)
             if lab not in best:  # combinations come by size, then lexicographically
                 best[lab] = subset
-        if k >= 6 and len(best) == len(states):
-            break
     assert dict(states) == best
     counts = [len(s) for _, s in states]
     assert counts == sorted(counts)
