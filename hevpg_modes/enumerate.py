@@ -50,7 +50,7 @@ from fractions import Fraction
 from itertools import combinations, permutations
 from math import comb
 from pathlib import Path
-from typing import Callable, Iterable, Iterator, Mapping, Sequence
+from typing import Callable, Iterable, Iterator, Sequence
 
 from .classify import MODE_TYPE_NAMES, USEFUL
 from .errors import HevpgError
@@ -899,7 +899,6 @@ def _rows_frame(layout_id: int, result: LayoutResult):
     import pandas as pd
 
     lay = result.layout
-    n = lay.n_pgs
     links = ",".join(f"{node_short(a)}-{node_short(b)}" for a, b in lay.links)
     data = {c: [] for c in ROW_COLUMNS}
     for text, count, kc in result.rows:
@@ -925,7 +924,6 @@ def _rows_frame(layout_id: int, result: LayoutResult):
         frame[col] = frame[col].astype("Int64")
     for col in ("layout_id", "n_clutches", "dof", "n_controls"):
         frame[col] = frame[col].astype("int64")
-    del n
     return frame
 
 
