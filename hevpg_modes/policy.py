@@ -326,7 +326,7 @@ class StateFeedbackPolicy(Policy):
     def __init__(self, frame, topology, speed_scale_m_s: float = 1.5, torque_scale_nm: float = 15.0,
                  soc_scale: float = 0.05, neighbours: int = 7, speed_step_m_s: float = 0.5,
                  torque_step_nm: float = 5.0, soc_points: int = 5, stay_fraction: float = 0.25,
-                 confirm_s: float = 0.5):
+                 confirm_s: float = 1.0):
         super().__init__(frame, topology)
         f = self.frame
         v = f["speed_m_s"].to_numpy(dtype=float)
