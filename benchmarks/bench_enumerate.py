@@ -1,9 +1,9 @@
 """Benchmark of the exhaustive enumeration (issue 3).
 
 Times the complete enumeration for n = 1 (MG2 on the output), n = 2 and n = 3
-PGs with a process pool, printing states/second and total seconds; n = 3 is
-streamed to a CSV file (resumable: rerun with the same ``--out-dir`` after an
-interruption and it continues).  If the n = 3 run is stopped by
+PGs with a process pool, printing states/second and total seconds; n = 3 runs
+twice: streaming every useful state to a CSV file (resumable: rerun with the
+same ``--out-dir`` after an interruption and it continues), and counts only.  If the n = 3 run is stopped by
 ``--n3-budget`` seconds, the measured rate and the projected total are
 printed instead.
 
@@ -95,6 +95,7 @@ def main(argv=None) -> int:
     p.add_argument("--out-dir", default="out/bench_enumerate")
     p.add_argument("--skip-n3", action="store_true")
     p.add_argument("--n3-budget", type=float, default=None, help="stop n = 3 after this many seconds and project")
+    p.add_argument("--n3-csv-only", action="store_true", help="skip the second n = 3 run (counts only, no rows)")
     p.add_argument("--json", action="store_true", help="print the results as JSON")
     args = p.parse_args(argv)
     out_dir = Path(args.out_dir)
@@ -104,7 +105,9 @@ def main(argv=None) -> int:
         ("n=2", en.make_spec(2), None),
     ]
     if not args.skip_n3:
-        cases.append(("n=3", en.make_spec(3), out_dir / "enumerate_3pg.csv"))
+        cases.append(("n=3 (rows to CSV)", en.make_spec(3), out_dir / "enumerate_3pg.csv"))
+        if not args.n3_csv_only:
+            cases.append(("n=3 (counts only)", en.make_spec(3), None))
     rows = []
     for label, spec, out in cases:
         rows.append(run_case(label, spec, args.workers, out, args.n3_budget if spec.n_pgs == 3 else None))
@@ -112,13 +115,13 @@ def main(argv=None) -> int:
         print(json.dumps(rows, indent=2))
         return 0
     print(f"bench_enumerate: {args.workers} worker process(es), {os.cpu_count()} CPU(s)")
-    print(f"{'case':<22}{'states':>12}{'wall s':>10}{'CPU s':>10}{'states/s':>12}")
+    print(f"{'case':<24}{'states':>12}{'wall s':>10}{'CPU s':>10}{'states/s':>12}")
     for r in rows:
         if r["complete"]:
             note = f"  (resumed after {r['resumed_layouts']} layouts)" if r.get("resumed_layouts") else ""
-            print(f"{r['case']:<22}{r['states']:>12}{r['wall_s']:>10.1f}{r['cpu_s']:>10.1f}{r['states_per_s']:>12.0f}{note}")
+            print(f"{r['case']:<24}{r['states']:>12}{r['wall_s']:>10.1f}{r['cpu_s']:>10.1f}{r['states_per_s']:>12.0f}{note}")
         else:
-            print(f"{r['case']:<22}{'(stopped)':>12}{r['wall_s']:>10.1f}{r['cpu_s']:>10.1f}{r['states_per_s']:>12.0f}"
+            print(f"{r['case']:<24}{'(stopped)':>12}{r['wall_s']:>10.1f}{r['cpu_s']:>10.1f}{r['states_per_s']:>12.0f}"
                   f"  projected total {r['projected_total_s']:.0f} s")
     for r in rows:
         if r["complete"]:
