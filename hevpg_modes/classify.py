@@ -498,7 +498,10 @@ def classify_topology(topology: Topology) -> TopologyClasses:
 
     A state is redundant when another state with fewer engaged clutches has
     the same component kinematics (``K`` up to a change of basis) and the same
-    static ``A*``; the one with fewest clutches is kept.
+    static ``A*``; the one with fewest clutches is kept.  Among states of the
+    same size with the same kinematics, the first by name is kept (a
+    departure from the literal rule of MODE_TYPES.md, documented in
+    docs/modes.md).
     """
     raw = [classify_state(topology, s) for s in all_states(topology)]
     kept: dict[tuple, StateClass] = {}
@@ -507,12 +510,17 @@ def classify_topology(topology: Topology) -> TopologyClasses:
         if s.status == USEFUL:
             sig = _signature(s.K, s.A_star)
             first = kept.get(sig)
-            if first is not None and len(first.clutches) < len(s.clutches):
+            if first is not None:
+                # MODE_TYPES.md says "fewer clutches"; two states of the same
+                # size with the same kinematics are the same state too (e.g.
+                # {S1-S2, S1-R2} and {S1-S2, S2-R2} both lock PG2 to S1), so
+                # the first in (size, name) order is kept.
+                same = "" if len(first.clutches) < len(s.clutches) else " (same number of clutches; first kept)"
                 s = StateClass(
                     **{
                         **s.__dict__,
                         "status": REDUNDANT,
-                        "reason": f"same kinematics and A* as {first.label}",
+                        "reason": f"same kinematics and A* as {first.label}{same}",
                         "mode_type": None,
                         "mode_name": None,
                         "controls": None,
@@ -520,7 +528,7 @@ def classify_topology(topology: Topology) -> TopologyClasses:
                         "engine_off_type": None,
                     }
                 )
-            elif first is None:
+            else:
                 kept[sig] = s
         result.append(s)
     return TopologyClasses(topology=topology, states=tuple(result))

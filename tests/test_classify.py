@@ -239,3 +239,19 @@ def test_coupling_agrees_with_graph_rule(case):
         return
     graph = _graph_coupling(topology, state, s.locked)
     assert {c: s.coupled[c] for c in ("engine", "mg1", "mg2")} == graph
+
+
+def test_same_size_duplicate_state_is_redundant():
+    """{S1-S2, S1-R2} and {S1-S2, S2-R2} both lock PG2 to S1: one state, reported once."""
+    t = make_topology(
+        {
+            "name": "dup",
+            "gears": [{"name": "PG1", "ring_to_sun": 2.6}, {"name": "PG2", "ring_to_sun": 2.63}],
+            "components": {"engine": "PG1.C", "mg1": "PG1.S", "mg2": "PG2.C", "output": "PG1.R"},
+            "clutches": {"A": ["PG1.S", "PG2.S"], "B": ["PG1.S", "PG2.R"], "C": ["PG2.S", "PG2.R"]},
+        }
+    )
+    classes = classify_topology(t)
+    first, second = classes.state(["A", "B"]), classes.state(["A", "C"])
+    assert first.status == USEFUL
+    assert second.status == REDUNDANT and "A+B" in second.reason

@@ -55,6 +55,13 @@ def main(argv: list[str] | None = None) -> int:
     except (FileNotFoundError, KeyboardInterrupt) as exc:
         print(f"hevpg {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        # Output piped into e.g. `head`: stop quietly, as Unix tools do.
+        import os
+
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
 
 
 if __name__ == "__main__":  # pragma: no cover
