@@ -57,7 +57,11 @@ def main(argv=None) -> int:
     parser.add_argument("--topology", default=None, help="topology for items 1 and 3 (default: the largest preset)")
     parser.add_argument("--repeat", type=int, default=3, help="best of N for the timings (default 3)")
     parser.add_argument("--quick", action="store_true", help="skip the full-grid DP (item 3)")
+    parser.add_argument("--tables", action="store_true",
+                        help="instead: print the markdown tables of docs/results.md (slow: several minutes)")
     args = parser.parse_args(argv)
+    if args.tables:
+        return tables()
 
     available = [p for p in THESIS_PRESETS if p in preset_names()]
     name = args.topology or (available[-1] if available else preset_names()[0])
@@ -123,6 +127,56 @@ def main(argv=None) -> int:
               f"{'met' if speedup >= TARGET_SPEEDUP else 'NOT met'}]")
     own, children = _rss_mb()
     print(f"\n4. peak memory: {own:.0f} MB (this process), {children:.0f} MB (largest worker) [target < 2048 MB]")
+    return 0
+
+
+def _md_compare(result) -> list[str]:
+    rows = ["| topology | sustain: engine fuel g | saving % | gap % | free SoC: engine g | equiv. g | total g | "
+            "SoC end | saving % | thesis total g | thesis saving % | demand not met: s / max N m / kJ | shifts |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in result.results:
+        if "error" in r:
+            rows.append(f"| {r['topology']} | error: {r['error']} |" + " |" * 11)
+            continue
+        a = r.get("accounting", {})
+        th = r.get("thesis", {})
+        short = (f"{r['shortfall_steps']} / {r['max_shortfall_nm']:.0f} / {r['missed_wheel_energy_kj']:.0f}"
+                 if r["shortfall_steps"] else "0")
+        rows.append(
+            f"| {r['topology']} | {r['engine_fuel_g']:.1f} | {r['saving_vs_first_pct']:.2f} | "
+            f"{r['optimality_gap_pct']:.3f} | {a.get('engine_fuel_g', float('nan')):.1f} | "
+            f"{a.get('equivalent_fuel_g', float('nan')):.1f} | {a.get('total_fuel_g', float('nan')):.1f} | "
+            f"{a.get('soc_final', float('nan')):.3f} | {a.get('saving_vs_first_pct', float('nan')):.2f} | "
+            f"{th.get('total_fuel_g', float('nan')):.0f} | {th.get('saving_vs_first_pct', float('nan')):.2f} | "
+            f"{short} | {r['mode_shifts']} |")
+    return rows
+
+
+def tables() -> int:
+    """Markdown tables for docs/results.md."""
+    available = [p for p in THESIS_PRESETS if p in preset_names()] or None
+    for cycle, repeat in (("us06", 1), ("udds", 1), ("hwfet", 1), ("us06", 3)):
+        start = time.perf_counter()
+        result = compare_topologies(available, cycle=cycle, repeat=repeat)
+        print(f"\n### {cycle}{' x %d' % repeat if repeat > 1 else ''} ({time.perf_counter() - start:.1f} s)\n")
+        print("\n".join(_md_compare(result)))
+        print("\nmode-type seconds (sustain):")
+        for r in result.results:
+            if "error" not in r:
+                print(f"- {r['topology']}: " + ", ".join(f"{k}: {v:g}" for k, v in r["time_per_mode_type_s"].items()))
+    print("\n### grid refinement, US06, sustain (engine fuel g)\n")
+    print("| topology | coarse | default | fine | default -> fine % | gap % (fine) | fine runtime s |")
+    print("|---|---|---|---|---|---|---|")
+    powertrain = load_powertrain()
+    cycle = load_cycle("us06")
+    for name in (available or preset_names()):
+        values = {}
+        for g in ("coarse", "default", "fine"):
+            start = time.perf_counter()
+            values[g] = (run_dp(name, cycle, powertrain, grid=g).totals, time.perf_counter() - start)
+        d, f = values["default"][0]["engine_fuel_g"], values["fine"][0]["engine_fuel_g"]
+        print(f"| {name} | {values['coarse'][0]['engine_fuel_g']:.2f} | {d:.2f} | {f:.2f} | "
+              f"{(f - d) / d * 100:+.3f} | {values['fine'][0]['optimality_gap_pct']:.3f} | {values['fine'][1]:.1f} |")
     return 0
 
 
