@@ -247,7 +247,8 @@ def compare_topologies(
             outs = list(pool.map(_one, jobs))
     else:
         outs = [_one(j) for j in jobs]
-    thesis = thesis_table_3_3()
+    # Table 3.3 is for one US06; other cycles have no thesis numbers beside them.
+    thesis = thesis_table_3_3() if cycle_name.lower() == "us06" and repeat == 1 else {}
     results, frames = [], {}
     nan = float("nan")
     first = outs[0]["runs"].get(primary, {}).get("total_fuel_g", nan) if outs else nan
