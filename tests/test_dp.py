@@ -301,7 +301,20 @@ def test_cli_compare_json(capsys, tmp_path, short_cycle):
     assert first["saving_vs_first_pct"] == 0.0
     expected = (first["total_fuel_g"] - second["total_fuel_g"]) / first["total_fuel_g"] * 100
     assert second["saving_vs_first_pct"] == pytest.approx(expected)
-    assert "accounting" in second and "thesis" in first and first["thesis"]["total_fuel_g"] == 596
+    assert "accounting" in second
+    assert "thesis" not in first  # Table 3.3 is for US06 only
+
+
+def test_compare_sets_table_3_3_beside_us06(us06):
+    from hevpg_modes.compare import compare_topologies, format_table
+
+    result = compare_topologies(["1PG-1"], cycle="us06", grid="coarse", workers=1, accounting=False,
+                                keep_frames=False)
+    th = result.results[0]["thesis"]
+    # the thesis's Table 3.3 for 1PG-1, SoC as a fraction
+    assert th == {"total_fuel_g": 596.0, "engine_fuel_g": 101.0, "equivalent_fuel_g": 495.0, "soc_final": 0.702,
+                  "saving_vs_first_pct": 0.0}
+    assert "596" in format_table(result)
 
 
 def test_cli_errors_are_one_line(capsys):
