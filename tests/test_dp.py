@@ -312,8 +312,8 @@ def test_compare_sets_table_3_3_beside_us06(us06):
                                 keep_frames=False)
     th = result.results[0]["thesis"]
     # the thesis's Table 3.3 for 1PG-1, SoC as a fraction
-    assert th == {"total_fuel_g": 596.0, "engine_fuel_g": 101.0, "equivalent_fuel_g": 495.0, "soc_final": 0.702,
-                  "saving_vs_first_pct": 0.0}
+    assert th == pytest.approx({"total_fuel_g": 596.0, "engine_fuel_g": 101.0, "equivalent_fuel_g": 495.0,
+                                "soc_final": 0.702, "saving_vs_first_pct": 0.0})
     assert "596" in format_table(result)
 
 
