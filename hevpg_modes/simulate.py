@@ -166,6 +166,8 @@ class SimConfig:
         below the output torque, so that with saturated MGs an engine speed
         change or a synchronisation takes longer rather than costing wheel
         torque (with unsaturated MGs every row is met exactly).
+    crank_escalate_s : float [s]
+        A start not finished after this long gets the critical weight.
     idle_spin_down_1_s : float [1/s]
         An MG that idles in the current state is brought to rest with
         ``ω̇ = -k ω`` (bounded at 100 rad/s²), as an inverter would.
@@ -220,6 +222,7 @@ class SimConfig:
     speed_row_weight: float = 1000.0
     relaxed_row_weight: float = 1e-3
     crank_row_weight: float = 1.0
+    crank_escalate_s: float = 0.5
     engine_rest_band_rad_s: float = 5.0
     idle_spin_down_1_s: float = 1.0
     critical_margin_rad_s: float = 25.0
@@ -756,6 +759,7 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
     soc_seen = soc
     v_filt, tdem_filt = 0.0, 0.0
     prev_slips = None
+    crank_t0 = t0
     sup_every = max(1, int(round(cfg.supervisor_period_s / dt)))
     sp_ = None
     policy.reset()
@@ -923,6 +927,8 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
         # ---- torque allocation
         want_mgs = state.n_free >= 3
         margin = cfg.critical_margin_rad_s
+        if not (engine_on and not fuelled and control_engine):
+            crank_t0 = t
         # critical: a fuelled engine near its speed limits, an engine being cranked, an engine held at rest
         if fuelled:
             critical = "eng" if (w_e < w_min_on + margin or w_e > w_max_e - margin) else (
@@ -932,8 +938,13 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
         elif w_e < cfg.engine_rest_band_rad_s and (engine_on or w_eng_ref <= 0.0):
             # at rest or barely turning: held (or cranked from rest), never spun backwards
             critical = "eng"
+        elif engine_on:
+            # cranking: on a par with the wheels, but a start that has not finished within
+            # crank_escalate_s takes priority (in a layout where the one coupled MG both drives and
+            # cranks, an even split would never finish it)
+            critical = "eng" if t - crank_t0 > cfg.crank_escalate_s else "eng_crank"
         else:
-            critical = "eng_crank" if engine_on else "eng_relaxed"
+            critical = "eng_relaxed"
         t_road = resistance_n(v, seg) * r / fd
         stopped = w_out < 1e-3 and t_dem <= 0.0
         t_pt = 0.0 if stopped else t_dem
