@@ -526,8 +526,8 @@ class _Allocator:
                       "eng_relaxed": inertias["engine"] * config.relaxed_row_weight,
                       "eng_crank": inertias["engine"] * config.crank_row_weight,
                       "idle": inertias["mg1"] * config.relaxed_row_weight,
-                      "mg1": inertias["mg1"] * config.speed_row_weight,
-                      "mg2": inertias["mg2"] * config.speed_row_weight,
+                      "mg1": inertias["mg1"] * config.relaxed_row_weight,
+                      "mg2": inertias["mg2"] * config.relaxed_row_weight,
                       "slip": inertias["engine"] * config.slip_row_weight,
                       "slip_fine": inertias["engine"] * config.speed_row_weight}
 
@@ -586,11 +586,6 @@ class _Allocator:
         eps_only = (np.abs(R_probe) < 0.05 * np.abs(R_all)) & (np.abs(R_all) > 0)
         eps_only[:, OUT] = False
         R_all = np.where(eps_only, 0.0, R_all)
-        if braking == "brake":
-            # the friction brake (an unknown while braking) serves the driver only, never a slip
-            for j, n in enumerate(names):
-                if n.startswith("slip:"):
-                    R_all[j, OUT] = 0.0
         # the main allocation never sees the idle rows: only helpers act on them
         main = [j for j, n in enumerate(names) if not n.startswith("idle:")]
         R = R_all[main]
@@ -877,10 +872,19 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
                 prev_slips = slips
             # lock when every slip is inside the band, or has just crossed zero close to it (a step
             # of the integration can jump over the band)
-            if all(abs(sl) < cfg.sync_slip_rad_s or (sl * p <= 0.0 and abs(sl) < 4 * cfg.sync_slip_rad_s)
-                   for sl, p in zip(slips, prev_slips)):
+            done = [c for c, sl, p in zip(syncing, slips, prev_slips)
+                    if abs(sl) < cfg.sync_slip_rad_s or (sl * p <= 0.0 and abs(sl) < 4 * cfg.sync_slip_rad_s)]
+            if len(done) == len(syncing):
                 switch(target, "lock", t, "+".join(syncing))
                 syncing = ()
+            elif done:
+                # clutches lock one by one as they synchronise: the partly locked state may be the
+                # one in which the others can be synchronised (e.g. an engine that can only be
+                # stopped once its gear is coupled to the wheels)
+                switch(gb.state(state.clutches + tuple(done)), "lock", t, "+".join(done))
+                keep = [i for i, c in enumerate(syncing) if c not in done]
+                syncing = tuple(syncing[i] for i in keep)
+                slips = [slips[i] for i in keep]
             elif t - sync_t0 >= cfg.sync_max_s:
                 _log_event(events, t, "abort", state, state, "+".join(syncing), sync_t0)
                 syncing = ()
