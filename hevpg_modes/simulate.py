@@ -189,6 +189,10 @@ class SimConfig:
         Cost of friction-brake torque relative to 1 for an MG torque: while
         braking the brake is an unknown of the allocation, used where
         regeneration cannot take the demand.
+    regen_row_weight : float
+        While braking, weight of "the MGs alone give the deceleration": below
+        the other rows (a synchronisation or the engine speed come first);
+        the friction brake supplies what regeneration does not.
     hold_row_weight : float
         Weight of the output row while the brakes hold the car at rest
         (whatever torque the MGs put on the output is held).
@@ -229,6 +233,7 @@ class SimConfig:
     braking_row_weight: float = 1.0
     hold_row_weight: float = 1e-4
     friction_brake_weight: float = 1e4
+    regen_row_weight: float = 1e-4
     engine_torque_weight: float = 1e4
     engine_torque_rate_nm_s: float = 300.0
     supervisor_period_s: float = 0.1
@@ -520,6 +525,7 @@ class _Allocator:
         self.row_cache: dict = {}
         self.solve_cache: dict = {}
         self.weight_cache: dict = {}
+        self.elim_cache: dict = {}
         # the same gearbox with 100 times lighter component-free nodes, to tell ε-only couplings
         self.probe = Gearbox(gearbox.topology, gearbox.free_node_inertia_kg_m2 / 100.0)
         self.scale = {"eng": inertias["engine"] * config.speed_row_weight,
@@ -614,6 +620,24 @@ class _Allocator:
             weights[ENG] = self.cfg.engine_torque_weight
         self.weight_cache[key] = weights
         self.row_cache[key] = hit
+        return hit
+
+    def eliminate_brake(self, key, R: np.ndarray, names: tuple):
+        """The rows other than the braking row with the brake (output column) eliminated by it; cached."""
+        hit = self.elim_cache.get(key)
+        if hit is None:
+            i_out = names.index("out")
+            others = np.array([j for j in range(R.shape[0]) if j != i_out], dtype=int)
+            ratio = R[others, OUT] / R[i_out, OUT]
+            R_red = R[others] - ratio[:, None] * R[i_out][None, :]
+            R_red[:, OUT] = 0.0
+            # plus the deceleration row with the brake released, at a low weight: the MGs
+            # regenerate what the other rows leave them free to, the brake does the rest
+            R_red = np.vstack([R_red, self.cfg.regen_row_weight * R[i_out]])
+            key_red = key + ("brake-eliminated",)
+            self.weight_cache[key_red] = self.weight_cache[key]
+            hit = (i_out, others, ratio, R_red, key_red)
+            self.elim_cache[key] = hit
         return hit
 
     def solver(self, key, R: np.ndarray, unknowns: tuple):
@@ -1003,13 +1027,28 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
         b = b_all[main_rows]
         T_base = list(T)  # road load, engine command, helper torques
         if braking == "brake":
-            unknowns.append(OUT)
-            bounds_lo[OUT], bounds_hi[OUT] = -t_road - 1e6, -t_road
-            u0[OUT] = -t_road
-        Tvec, saturated = _box_lsq(alloc, key, Rm, b, T_base, u0, unknowns, bounds_lo, bounds_hi)
+            # The friction brake can always meet the deceleration row, so that row is an equality:
+            # the brake is eliminated with it, the MGs solve the other rows (the brake then never
+            # serves a slip or the engine speed), and the brake follows.  If the MGs alone already
+            # brake harder than asked, the brake is released and the row is solved as when driving.
+            i_out, others, ratio, R_red, key_red = alloc.eliminate_brake(key, Rm, main_names)
+            b_red = np.append(b[others] - ratio * b[i_out], cfg.regen_row_weight * b[i_out])
+            Tvec, saturated = _box_lsq(alloc, key_red, R_red, b_red, T_base, u0, unknowns, bounds_lo, bounds_hi)
+            row = Rm[i_out]
+            t_out = (b[i_out] - (row @ Tvec - row[OUT] * Tvec[OUT])) / row[OUT]
+            if t_out <= -t_road:
+                Tvec[OUT] = t_out
+                brake = float(t_out + t_road)
+            else:
+                _, Rm2, _, _, _, _, _ = alloc.rows(state, syncing, control_engine, want_mgs, critical, "drive",
+                                                   fine_sync)
+                key2 = (state.clutches, syncing, control_engine, want_mgs, critical, "drive", fine_sync)
+                b2 = b.copy()
+                b2[i_out] = t_pt
+                Tvec, saturated = _box_lsq(alloc, key2, Rm2, b2, T_base, u0, unknowns, bounds_lo, bounds_hi)
+        else:
+            Tvec, saturated = _box_lsq(alloc, key, Rm, b, T_base, u0, unknowns, bounds_lo, bounds_hi)
         delivered = float(J_veh * (state.A_star[OUT] @ Tvec) - Tvec[OUT])
-        if braking == "brake":
-            brake = float(Tvec[OUT] + t_road)
         T = Tvec.tolist()
         if stopped:
             brake = min(t_dem, 0.0)
