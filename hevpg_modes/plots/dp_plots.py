@@ -66,7 +66,7 @@ def plot_timeline(frames: dict, path, title: str | None = None) -> Path:
     ax_speed = figure.add_subplot(grid[0])
     ax_speed.plot(t, first["speed_m_s"].to_numpy() * 3.6, color="black", linewidth=1.0)
     ax_speed.set_ylabel("speed [km/h]")
-    ax_speed.set_title(title or "DP: speed, mode, SoC and cumulative fuel")
+    figure.suptitle(title or "DP: speed, mode, SoC and cumulative fuel", fontsize=11)
     used = set()
     cmap = ListedColormap([_TYPE_COLOURS[i] for i in range(15)])
     for i, name in enumerate(names):
@@ -87,8 +87,8 @@ def plot_timeline(frames: dict, path, title: str | None = None) -> Path:
 
     handles = [Patch(color=_TYPE_COLOURS[c], label=(f"{c} {MODE_TYPE_NAMES.get(c, '')}" if c else "infeasible"))
                for c in sorted(used)]
-    ax_speed.legend(handles=handles, loc="upper left", fontsize=7, ncol=3, title="mode type (x: demand not met)",
-                    title_fontsize=7)
+    ax_speed.legend(handles=handles, loc="lower left", bbox_to_anchor=(0.0, 1.0), fontsize=7, ncol=4,
+                    title="mode type (x: demand not met)", title_fontsize=7, frameon=False)
     ax_soc = figure.add_subplot(grid[1 + n], sharex=ax_speed)
     ax_fuel = figure.add_subplot(grid[2 + n], sharex=ax_speed)
     for name in names:
@@ -102,7 +102,7 @@ def plot_timeline(frames: dict, path, title: str | None = None) -> Path:
     ax_soc.legend(fontsize=7, ncol=min(n, 5), loc="lower left")
     ax_fuel.set_ylabel("engine fuel [g]")
     ax_fuel.set_xlabel("time [s]")
-    figure.subplots_adjust(left=0.11, right=0.98, top=0.96, bottom=0.06)
+    figure.subplots_adjust(left=0.11, right=0.98, top=0.86, bottom=0.06)
     return _save(figure, path)
 
 
