@@ -1,7 +1,23 @@
 name: 1PG-1
 gears:
-  - {name: PG1, ring_to_sun: 2.6}
-components: {engine: PG1.C, mg1: PG1.S, mg2: PG1.R, output: PG1.R}
+- name: PG1
+  ring_to_sun: 2.6
+shafts:
+- OUT
+components:
+  output: OUT
+  engine: PG1.C
+  mg1: PG1.S
+  mg2: OUT
+links: []
 clutches:
-  B1: [PG1.C, ground]
+  CL1:
+  - PG1.R
+  - OUT
+  CL2:
+  - PG1.C
+  - ground
+  CL3:
+  - PG1.R
+  - PG1.C
 final_drive: 3.95
