@@ -1346,10 +1346,10 @@ def _torque_vs_policy(frame: pd.DataFrame, policy: Policy) -> float:
 #: The thesis's five presets, in the order of its tables.
 THESIS_PRESETS = ("1PG-1", "2PG-1", "2PG-2", "3PG-1", "3PG-2")
 #: Fixed cost per change of operating mode given to the DP whose result the
-#: simulation executes [g]: without it the optimum switches mode every second
-#: (e.g. 95 clutch shifts and 52 engine starts on 1PG-1 over US06), which no
-#: clutch synchronisation (~1-2 s) or engine start (~1 s) can follow; with it
-#: the DP's fuel changes by < 0.3% (docs/simulation.md).
+#: simulation executes [g]: without it the optimum switches mode almost every
+#: second (tens of clutch shifts and engine starts over US06), which no clutch
+#: synchronisation (~1-2 s) or engine start (~1 s) can follow; with it the DP's
+#: fuel changes by ~0.5% (docs/simulation.md §4).
 DEFAULT_DP_SHIFT_COST_G = 1.0
 
 
