@@ -58,6 +58,7 @@ import functools
 import os
 import heapq
 import itertools
+import json
 import random
 import sys
 import time
@@ -255,15 +256,20 @@ class Fast:
     @property
     def mg1_on(self) -> str:
         """MG1 speed in the state's own operating mode: locked / fixed (to the output) / free."""
-        return _mg1_speed(self.K)
+        if self._mg1_on is None:
+            self._mg1_on = _mg1_speed(self.K)
+        return self._mg1_on
 
     @property
     def mg1_off(self) -> str:
         """... in its engine-off operating mode (engine held at rest where possible); '' if none."""
-        self._stage2()
-        if self._status != "useful" or self._own_ev:
-            return ""
-        return _mg1_speed(_hold_engine(self.K))
+        if self._mg1_off is None:
+            self._stage2()
+            if self._status != "useful" or self._own_ev:
+                self._mg1_off = ""
+            else:
+                self._mg1_off = _mg1_speed(_hold_engine(self.K))
+        return self._mg1_off
 
 
 class FastFamily:
@@ -796,9 +802,7 @@ class Searcher:
                         if shared is not None and best > shared.value:
                             with shared.get_lock():
                                 shared.value = max(shared.value, best)
-                    for layout, met in found:
-                        key = rank_key(spec, ss, layout, self.constrained, self.useful_only, len(self.free))
-                        leaves.append((key, s_i, layout, met))
+                    leaves += [(s_i, layout, met) for layout, met in found]
                     break
             ss.clear()
         return best, leaves, self.n_states - n0
@@ -825,8 +829,31 @@ class Searcher:
             if self.progress and (done % max(1, len(chunks) // 10) == 0 or done == len(chunks)):
                 log(f"    {spec.name}: {done}/{len(chunks)} chunks of 40 structures, best so far {best}/{n} "
                     f"rows ({len(leaves)} placements), {time.time() - t0:.0f} s")
-        leaves.sort(key=lambda t: t[1])  # deterministic order, whatever the order the chunks came in
-        return max(best, 0), [(k, self.structs[i], lay, met) for k, i, lay, met in leaves]
+        # rank the leaves that reach the best (grouped by structure, so each structure's states are
+        # screened once), in deterministic order whatever the order the chunks came in
+        by_struct: dict = {}
+        for s_i, lay, met in leaves:
+            by_struct.setdefault(s_i, []).append((lay, met))
+        groups = sorted(by_struct.items())
+        step = max(1, len(groups) // (4 * max(1, self.jobs)))
+        tasks = [groups[i:i + step] for i in range(0, len(groups), step)]
+        ranked = []
+        for part in self._map(_rank_task, tasks):
+            ranked += part
+        ranked.sort(key=lambda t: (t[1], _layout_order(t[2])))
+        if self.progress:
+            log(f"    {spec.name}: ranked {len(ranked)} placements, {time.time() - t0:.0f} s")
+        return max(best, 0), [(k, self.structs[i], lay, met) for k, i, lay, met in ranked]
+
+    def _rank_groups(self, groups):
+        out = []
+        for s_i, items in groups:
+            ss = self.structs[s_i]
+            for lay, met in items:
+                out.append((rank_key(self.spec, ss, lay, self.constrained, self.useful_only, len(self.free)),
+                            s_i, lay, met))
+            ss.clear()
+        return out
 
     def feasible(self, rows_idx) -> bool:
         """Can all of these rows be met at once (by one layout)?"""
@@ -879,6 +906,15 @@ def _best_task(args):
     searcher, shared = _WORKER
     indices, rows_idx, forced = args
     return searcher._best_range(indices, rows_idx, forced, shared)
+
+
+def _rank_task(groups):
+    searcher, _ = _WORKER
+    return searcher._rank_groups(groups)
+
+
+def _layout_order(layout):
+    return tuple(sorted((k, tuple(v)) for k, v in layout.items()))
 
 
 def _feasible_task(args):
@@ -1085,6 +1121,12 @@ def _inertias():
 # ---------------------------------------------------------------------------
 
 
+def load_topology_text(text: str):
+    import yaml
+
+    return make_topology(yaml.safe_load(text))
+
+
 def to_topology(spec: Spec, comps, links, clutches, uses_out, description=""):
     data = {
         "name": spec.name,
@@ -1213,10 +1255,61 @@ def subsets_analysis(searcher: Searcher, n_best: int, patterns):
     return minimal
 
 
-def describe(name, n_met, n_rows, note):
-    return (f"Thesis {name} reconstructed from Table 3.2 (Fig. 3.2 unavailable) by "
-            f"examples/reconstruct_thesis_topologies.py: {note}; meets {n_met}/{n_rows} rows "
-            f"(see docs/thesis_topologies.md)")
+def _node_label(top, node) -> str:
+    """A node named by what sits on it (through permanent links): 'engine (PG1.C)', 'PG1.R'."""
+    if node == "ground":
+        return "ground"
+    group = {node}
+    changed = True
+    while changed:
+        changed = False
+        for a, b in top.links:
+            if (a in group) != (b in group):
+                group |= {a, b}
+                changed = True
+    names = {"engine": "engine", "mg1": "MG1", "mg2": "MG2", "output": "output"}
+    comps = [names[c] for c in ("engine", "mg1", "mg2", "output") if top.components[c] in group]
+    order = {n: i for i, n in enumerate(top.nodes)}
+    where = "=".join([node] + sorted(group - {node}, key=order.get))
+    return "+".join(comps) + f" ({where})" if comps else where
+
+
+def clutch_role(top, pair) -> str:
+    a, b = pair
+    if b == "ground":
+        return f"brake on {_node_label(top, a)}"
+    if "." in a and "." in b and a.split(".")[0] == b.split(".")[0]:
+        return f"lock-up of {a.split('.')[0]} ({a}-{b})"
+    return f"joins {_node_label(top, a)} to {_node_label(top, b)}"
+
+
+def describe(top, n_useful, n_met, n_rows) -> str:
+    """One line for the preset's ``description`` key."""
+    comps = ", ".join(f"{c} {top.components[c]}" for c in ("engine", "mg1", "mg2", "output"))
+    links = "links " + ", ".join(f"{a}-{b}" for a, b in top.links) if top.links else "no permanent links"
+    cl = "; ".join(f"{n} {clutch_role(top, p)}" for n, p in top.clutches.items())
+    met = f"{n_useful}/{n_rows} Table 3.2 rows met" + (f" ({n_met} counting redundant states)" if n_met != n_useful else "")
+    return (f"Thesis {top.name} reconstructed (Fig. 3.2 unavailable) by examples/reconstruct_thesis_topologies.py, "
+            f"see docs/thesis_topologies.md: {comps}; {links}; {cl}; {met}")
+
+
+def preset_yaml(top, description: str) -> str:
+    """The preset file: compact flow style for pairs, one comment per clutch."""
+    def num(v):
+        return top.to_dict()["gears"][0]["ring_to_sun"] if v is None else v
+
+    d = top.to_dict()
+    lines = [f"name: {top.name}", f"description: {json.dumps(description)}", "gears:"]
+    lines += [f"  - {{name: {g['name']}, ring_to_sun: {g['ring_to_sun']}}}" for g in d["gears"]]
+    lines.append(f"shafts: [{', '.join(d['shafts'])}]")
+    lines.append("components: {" + ", ".join(f"{c}: {d['components'][c]}" for c in ("engine", "mg1", "mg2", "output")) + "}")
+    lines.append("links:" + ("" if d["links"] else " []"))
+    lines += [f"  - [{a}, {b}]" for a, b in d["links"]]
+    lines.append("clutches:")
+    for n, (a, b) in d["clutches"].items():
+        lines.append(f"  {n}: [{a}, {b}]".ljust(28) + f"# {clutch_role(top, (a, b))}")
+    lines.append(f"final_drive: {d['final_drive']}")
+    return "\n".join(lines) + "\n"
 
 
 def main(argv=None) -> int:
@@ -1262,8 +1355,13 @@ def main(argv=None) -> int:
         if bad:
             raise SystemExit(f"{name}: the fast screen disagrees with the library on {bad}")
         n_rows = len(spec.rows)
-        top = to_topology(spec, ss.comps, ss.links, layout, ss.uses_out, describe(name, n_best, n_rows, spec.note))
+        top = to_topology(spec, ss.comps, ss.links, layout, ss.uses_out)
         rows, classes = library_rows(top, spec.rows)
+        n_useful = sum(1 for r in rows if r["verdict"].startswith("met") and r["status"] == USEFUL)
+        n_met = sum(1 for r in rows if r["verdict"].startswith("met"))
+        text = preset_yaml(top, describe(top, n_useful, n_met, n_rows))
+        if load_topology_text(text).to_dict() != top.to_dict():
+            raise SystemExit(f"{name}: the preset text does not load back to the layout")
         elapsed = time.time() - t0
         print(f"## {name}\n")
         print(f"Search space: {spec.note}. {len(searcher.structs)} structures (components x permanent links, "
@@ -1275,7 +1373,7 @@ def main(argv=None) -> int:
         kf = KEY_FIELDS if searcher.useful_only else KEY_FIELDS_PLAIN
         fields = kf[:7] + ("distinct mode types",) + kf[7:] if searcher.free else kf
         print(f"\nChosen (ranking key {dict(zip(fields, key[:len(fields)]))}):\n")
-        print("```yaml\n" + top.to_yaml() + "```\n")
+        print("```yaml\n" + text + "```\n")
         print("| mode | Table 3.2 name | clutches | status | type | engine-off type | dof | verdict |")
         print("|---|---|---|---|---|---|---|---|")
         for r in rows:
@@ -1300,7 +1398,7 @@ def main(argv=None) -> int:
         print()
         if args.write:
             path = ROOT / "data" / "topologies" / f"{name}.yaml"
-            path.write_text(top.to_yaml())
+            path.write_text(text)
             log(f"{name}: wrote {path}")
         log(f"{name}: done in {time.time() - t0:.1f} s")
     log(f"total {time.time() - t_all:.1f} s")
