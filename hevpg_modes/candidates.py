@@ -819,12 +819,21 @@ def _compact(values: dict, keep: np.ndarray, n_rows: int):
 
 
 def _reference_speeds(mode: OperatingMode, w_out: np.ndarray) -> dict:
+    """Engine and MG1 speeds the mode fixes at each step (for the shift penalty).
+
+    A speed set by the kinematics alone is that value; an idle machine whose
+    speed the kinematics leave open is taken at rest (an unfuelled engine
+    stops, an idle MG is spun down); a speed that is a free control of the
+    mode is NaN (matched to whatever the next mode needs).
+    """
     S = mode.relations.speed_matrix
     ref = {}
     for name, i in (("engine", ENG), ("mg1", MG1)):
         row = S[i]
         if np.all(np.isfinite(row)) and np.all(row[1:] == 0.0):
             ref[name] = row[0] * w_out
+        elif not np.all(np.isfinite(row)):
+            ref[name] = np.zeros(w_out.shape)
         else:
             ref[name] = np.full(w_out.shape, np.nan)
     return ref

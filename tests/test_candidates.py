@@ -23,6 +23,12 @@ from hevpg_modes.components.params import load_powertrain
 from hevpg_modes.cycles import DriveCycle, load_cycle
 from hevpg_modes.topology import load_topology, make_topology
 
+# The Prius-like layout: engine on the carrier, MG1 on the sun, MG2 and the
+# output on the ring, an engine brake B1 (tests must not depend on the presets,
+# which are reconstructions and may change).
+PRIUS = dict(name="prius", gears=[dict(name="PG1", ring_to_sun=2.6)],
+             components=dict(engine="PG1.C", mg1="PG1.S", mg2="PG1.R", output="PG1.R"),
+             clutches=dict(B1=["PG1.C", "ground"]))
 # A Prius-like layout without the engine brake: only the input split and 1EV
 # with MG2 alone on the output, so US06 launches exceed its capability
 # (MG2 200 N m + the engine's share 142 * 2.6/3.6 = 102.6 N m; THESIS_FACTS sec. 8).
@@ -52,8 +58,8 @@ def two_pg_modes():
     return operating_modes(make_topology(TWO_PG))
 
 
-def test_operating_modes_of_1pg1():
-    modes = operating_modes(load_topology("1PG-1"))
+def test_operating_modes_of_the_prius_layout():
+    modes = operating_modes(make_topology(PRIUS))
     summary = [(m.clutch_state, m.engine_on, m.mode_type) for m in modes]
     # Prius: input split (3) with the engine on; the same state with the engine
     # off and held at rest is 1EV (4); the engine brake B1 gives 2EV (1).
@@ -135,7 +141,7 @@ def test_every_candidate_respects_limits_and_power_balance(two_pg_modes, powertr
 def test_grid_reaches_the_limits(powertrain):
     # Free controls are gridded over their exact feasible intervals: at a
     # modest demand the input split offers the engine at full load and at 75 rad/s.
-    mode = operating_modes(load_topology("1PG-1"))[0]
+    mode = operating_modes(make_topology(PRIUS))[0]
     res = evaluate_mode(mode, powertrain, np.array([150.0]), np.array([100.0]), GRIDS["coarse"])
     ok = res["feasible"][0]
     we, te = res["engine_speed_rad_s"][0][ok], res["engine_torque_nm"][0][ok]
@@ -229,7 +235,7 @@ def test_candidates_are_fronts_sorted_by_power(two_pg_modes, powertrain, short_c
 
 
 def test_braking_regenerates_up_to_the_limit(powertrain, short_cycle):
-    modes = operating_modes(load_topology("1PG-1"))
+    modes = operating_modes(make_topology(PRIUS))
     d = step_demand(short_cycle, powertrain)
     cs = generate_candidates(modes, powertrain, d, GRIDS["coarse"])
     braking = np.flatnonzero(cs.info.braking & (d.output_speed_rad_s > 50))

@@ -26,7 +26,7 @@ from hevpg_modes.dp import (
 from hevpg_modes.errors import InfeasibleCycleError
 from hevpg_modes.topology import make_topology
 
-from test_candidates import ONE_PG_NO_BRAKE, TWO_PG
+from test_candidates import ONE_PG_NO_BRAKE, PRIUS, TWO_PG
 
 #: Equivalence factor of the thesis's accounting [g/J].
 LAMBDA_G_PER_J = CHARGE_DISCHARGE_FACTOR / (EQUIVALENT_ENGINE_EFFICIENCY * FUEL_LHV_J_KG) * 1e3
@@ -73,7 +73,7 @@ def test_free_soc_separates_into_per_step_minima(us06, powertrain):
     # (1) Free final SoC, linear (energy-counting) battery, SoC window inactive:
     # the objective separates, so the DP total equals the sum over steps of
     # min_c [fuel_c + λ P_c] dt at the accounting's equivalence factor.
-    result = run_dp("1PG-1", us06, powertrain, soc_final="free", grid="coarse")
+    result = run_dp(make_topology(PRIUS), us06, powertrain, soc_final="free", grid="coarse")
     cs = result.candidates
     per_step = np.full(cs.n_steps, np.inf)
     for mc in cs.modes:
