@@ -290,6 +290,30 @@ class FastFamily:
         """labels[node] = block id (0..g-1) or -1 for ground."""
         return Fast(self, labels)
 
+    def component_rank(self, labels, skip_gear: int | None = None) -> int:
+        """dim V: rank of the component speed rows, optionally without one gear's Willis equation."""
+        g = max(labels) + 1 if labels else 0
+        rows = [j for j in range(len(self.willis)) if j != skip_gear]
+        C = np.zeros((len(rows), g))
+        for i, j in enumerate(rows):
+            for node, coeff in self.willis[j]:
+                if labels[node] >= 0:
+                    C[i, labels[node]] += coeff
+        N = _null(C) if g else np.zeros((0, 0))
+        if N.shape[1] == 0:
+            return 0
+        K = np.array([N[labels[n]] if labels[n] >= 0 else np.zeros(N.shape[1]) for n in self.comp_node])
+        return _rank(K)
+
+    def gear_acts(self, labels, j: int) -> bool:
+        """Gear j works as a gear in this state: its three nodes turn apart (no two joined) and its
+        Willis equation constrains the component speeds (dropping it would enlarge V)."""
+        nodes = [n for n, _ in self.willis[j]]
+        groups = [labels[n] for n in nodes]
+        if len(set(groups)) < 3:
+            return False
+        return self.component_rank(labels, j) > self.component_rank(labels)
+
 
 def _hold_engine(K):
     """Speed rows with the engine held at rest, where the kinematics allow (not tied to the output)."""
@@ -620,6 +644,21 @@ class StructureSearch:
                 self.cache[lab] = res
             self.pair_cache[key] = res
         return res
+
+    def idle_gears(self, layout, names) -> int:
+        """Gears that work as a gear (:meth:`FastFamily.gear_acts`) in no useful state of the layout."""
+        idle = set(range(len(self.family.willis)))
+        placed = [c for c in names if c in layout]
+        for n in range(len(placed) + 1):
+            for X in itertools.combinations(placed, n):
+                pairs = [layout[c] for c in X]
+                if self.state(pairs).status != "useful":
+                    continue
+                lab = self.labels(pairs)
+                idle -= {j for j in idle if self.family.gear_acts(lab, j)}
+                if not idle:
+                    return 0
+        return len(idle)
 
     def met(self, pairs, mode: int, useful_only: bool = True) -> int:
         """:func:`row_met` of the state with these pairs engaged, cached.  With ``useful_only``, 0
@@ -953,6 +992,25 @@ def sample_consistent(st: Fast, w_mg1: float, t_e: float) -> bool:
     return True
 
 
+#: Modes the thesis's EMS chose on US06 (Fig. 3.19b, THESIS_FACTS 6); Appendix B adds its samples' modes.
+USED_MODES = {"1PG-1": {1, 3, 4}, "2PG-1": {1, 3, 4}, "3PG-2": {1, 2, 3, 4, 6, 7}}
+
+
+def has_ev_and_engine_states(ss, pairs, names) -> bool:
+    """A useful state of EV type (1EV, 2EV, EV 2 DoF) and one that drives with the engine on."""
+    ev = engine = False
+    for n in range(len(names) + 1):
+        for X in itertools.combinations([c for c in names if c in pairs], n):
+            st = ss.state([pairs[c] for c in X])
+            if st.status != "useful":
+                continue
+            if st.mode in (1, 4, 11):
+                ev = True
+            elif st.mode is not None:
+                engine = True
+    return ev and engine
+
+
 def appendix_b_score(spec, ss, pairs) -> int:
     n = 0
     by_mode = {}
@@ -1012,8 +1070,11 @@ def rank_key(spec, ss: StructureSearch, layout, names, useful_only=True, free_sl
     lockups = sum(1 for a, b in pairs.values() if b != "ground" and "." in a and "." in b
                   and a.split(".")[0] == b.split(".")[0])
     text = layout_text(comps, links, pairs)
+    used = USED_MODES.get(spec.name, set()) | {m for *_, m in appendix_b(spec.name)}
+    n_used = sum(1 for j, (m, u) in v.items() if spec.rows[j][0] in used and (u or (m and not useful_only)))
+    drives = 1 if free_slots else int(has_ev_and_engine_states(ss, pairs, names))
     head = (n_useful, n_met) if useful_only else (n_met, n_useful)
-    return head + (-dead_gears(spec, comps, links, pairs, free_slots), n_listed, n_name, n_own,
+    return head + (-dead_gears(spec, comps, links, pairs, free_slots), n_used, drives, n_listed, n_name, n_own,
                    appendix_b_score(spec, ss, pairs),
                    -len(links), -rotating, -placement_penalty(comps), -lockups, _neg_text(text))
 
@@ -1041,10 +1102,15 @@ def dead_gears(spec, comps, links, clutches, free_slots=0) -> int:
     return len(per_gear)
 
 
-KEY_FIELDS = ("rows met by useful states", "rows met", "-dead gears", "listed states useful",
+KEY_FIELDS = ("rows met by useful states", "rows met", "-idle gears", "rows of modes the thesis EMS used",
+              "has EV and engine-on states", "listed states useful",
               "6/9 rows met by printed name", "met by own type", "Appendix B samples consistent",
               "-links", "-rotating clutches", "-odd placements", "-lock-ups")
 KEY_FIELDS_PLAIN = ("rows met", "rows met by useful states") + KEY_FIELDS[2:]
+#: The leading key fields that bound (field by field) the key of any completion of a layout whose
+#: free clutches (no Table 3.2 row names them) are not placed yet; the placement's own criterion,
+#: "distinct mode types", is inserted after them.
+N_BOUND = 9
 
 
 def distinct_types(ss, pairs, names):
@@ -1062,39 +1128,55 @@ def distinct_types(ss, pairs, names):
 
 
 def rank_layouts(searcher: Searcher, leaves, keep=10):
-    """Rank the leaves; place the clutches no row constrains (3PG-2's CL3) on the best ones."""
+    """Rank the leaves; place the clutches no row constrains (3PG-2's CL3) on the best ones.
+
+    The keys of the leaves count structurally dead gears (:func:`dead_gears`); the final key counts
+    the gears that work as a gear in no useful state (:meth:`StructureSearch.idle_gears`, never
+    fewer), so the leaves are taken best first and re-keyed until no remaining leaf can win."""
     spec = searcher.spec
     names = spec.clutches
     keyed = sorted(leaves, key=lambda t: t[0], reverse=True)
-    if searcher.free:
-        # Branch and bound: the key of a leaf without the free clutches bounds (field by field, for
-        # the first 7 fields) the key of any completion, so stop once it falls below the best found.
-        expanded = []
-        best = None
-        n_done = 0
-        for key, ss, layout, met in keyed:
-            if best is not None and key[:7] < best[:7]:
-                break
-            n_done += 1
-            for combo in itertools.permutations(ss.candidates, len(searcher.free)):
-                if set(combo) & set(layout.values()):
-                    continue
-                lay = dict(layout)
-                lay.update(zip(searcher.free, combo))
-                k = rank_key(spec, ss, lay, names, searcher.useful_only)
-                if best is not None and k[:7] < best[:7]:
-                    continue
-                extra = len(distinct_types(ss, lay, names))
-                k = k[:7] + (extra,) + k[7:]
-                expanded.append((k, ss, lay, met))
-                if best is None or k > best:
-                    best = k
+    DEAD = 2  # position of "-dead gears" in the key
+
+    def rekey(ss, lay, k):
+        return k[:DEAD] + (-ss.idle_gears(lay, names),) + k[DEAD + 1:]
+
+    out = []
+    best = None
+    n_done = 0
+    for key, ss, layout, met in keyed:
+        if best is not None and len(out) >= keep and key[:N_BOUND] < best[:N_BOUND]:
+            break
+        n_done += 1
+        if not searcher.free:
+            k = rekey(ss, layout, key)
+            out.append((k, ss, layout, met))
+            best = max(best, k) if best is not None else k
             ss.clear()
-        if searcher.progress:
-            log(f"  {spec.name}: placed {', '.join(searcher.free)} on {n_done} of {len(keyed)} layouts")
-        expanded.sort(key=lambda t: t[0], reverse=True)
-        keyed = expanded
-    return keyed[:keep]
+            continue
+        # Branch and bound: the key of a leaf without the free clutches bounds (field by field, for
+        # the first N_BOUND fields) the key of any completion, so stop once it falls below the best.
+        for combo in itertools.permutations(ss.candidates, len(searcher.free)):
+            if set(combo) & set(layout.values()):
+                continue
+            lay = dict(layout)
+            lay.update(zip(searcher.free, combo))
+            k = rank_key(spec, ss, lay, names, searcher.useful_only)
+            if best is not None and k[:N_BOUND] < best[:N_BOUND]:
+                continue
+            k = rekey(ss, lay, k)
+            if best is not None and k[:N_BOUND] < best[:N_BOUND]:
+                continue
+            extra = len(distinct_types(ss, lay, names))
+            k = k[:N_BOUND] + (extra,) + k[N_BOUND:]
+            out.append((k, ss, lay, met))
+            best = max(best, k) if best is not None else k
+        ss.clear()
+    if searcher.progress:
+        what = f"placed {', '.join(searcher.free)} on" if searcher.free else "checked the gears of"
+        log(f"  {spec.name}: {what} {n_done} of {len(keyed)} layouts")
+    out.sort(key=lambda t: t[0], reverse=True)
+    return out[:keep]
 
 
 def _neg_text(text: str):
@@ -1371,7 +1453,7 @@ def main(argv=None) -> int:
         for pat, count in sorted(patterns.items(), key=lambda t: -t[1]):
             print(f"- modes {[spec.rows[j][0] for j in pat]}: {count} placements")
         kf = KEY_FIELDS if searcher.useful_only else KEY_FIELDS_PLAIN
-        fields = kf[:7] + ("distinct mode types",) + kf[7:] if searcher.free else kf
+        fields = kf[:N_BOUND] + ("distinct mode types",) + kf[N_BOUND:] if searcher.free else kf
         print(f"\nChosen (ranking key {dict(zip(fields, key[:len(fields)]))}):\n")
         print("```yaml\n" + text + "```\n")
         print("| mode | Table 3.2 name | clutches | status | type | engine-off type | dof | verdict |")
@@ -1382,7 +1464,7 @@ def main(argv=None) -> int:
                   f"| {r['dof']} | {r['verdict']} |")
         print(f"\nRunners-up:")
         for k, ss2, lay2, _ in ranked[1:args.top]:
-            print(f"- {k[:7]}: {layout_text(ss2.comps, ss2.links, lay2)}")
+            print(f"- {k[:N_BOUND]}: {layout_text(ss2.comps, ss2.links, lay2)}")
         listed = {frozenset(X) for _, _, X in spec.rows}
         extra = [s for s in classes.useful() if frozenset(s.clutches) not in listed]
         print(f"\nUseful states Table 3.2 does not list: "
