@@ -28,6 +28,13 @@ def print_json(obj) -> None:
     sys.stdout.write("\n")
 
 
+def print_key_values(values: dict, keys, width: int = 24) -> None:
+    """Print ``key value`` lines (floats to 4 significant digits) for a readable summary."""
+    for key in keys:
+        value = values[key]
+        print(f"  {key:<{width}} {value:.4g}" if isinstance(value, float) else f"  {key:<{width}} {value}")
+
+
 def log(message: str) -> None:
     """Write a progress or log line to stderr."""
     print(message, file=sys.stderr, flush=True)

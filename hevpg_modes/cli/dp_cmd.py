@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from .common import log, out_dir, print_json
+from .common import log, out_dir, print_json, print_key_values
 
 _JSON_KEYS = ("topology", "cycle", "soc_final_mode", "grid", "engine_fuel_g", "equivalent_fuel_g",
               "total_fuel_g", "fuel_l_100km", "soc_initial", "soc_final", "mode_shifts", "engine_starts",
@@ -73,9 +73,7 @@ def run(args: argparse.Namespace) -> int:
         return 0
     print(f"{topology.name} on {totals['cycle']} ({args.soc_final}, grid {totals['grid']}): "
           f"{totals['distance_km']:.2f} km")
-    for key in _JSON_KEYS[4:]:
-        value = totals[key]
-        print(f"  {key:<24} {value:.4g}" if isinstance(value, float) else f"  {key:<24} {value}")
+    print_key_values(totals, _JSON_KEYS[4:], width=24)
     print("  time per mode type [s]  " + ", ".join(f"{k}: {v:g}" for k, v in totals["time_per_mode_type_s"].items()))
     if totals["infeasible"]:
         print(f"  demand not met at {len(totals['infeasible'])} step(s) (delivered the most torque available):")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from .common import Progress, log, out_dir, print_json
+from .common import Progress, log, out_dir, print_json, print_key_values
 
 #: Keys of ``--json`` (every one of them is always present).
 JSON_KEYS = ("topology", "cycle", "policy", "dt_s", "speed_rms_kmh", "speed_max_error_kmh",
@@ -117,9 +117,7 @@ def _run_one(args, shift_cost: float) -> int:
         return 0
     print(f"{summary['topology']} on {summary['cycle']}: policy {args.policy}, {summary['policy']} supervisor, "
           f"dt {summary['dt_s']} s")
-    for key in JSON_KEYS[4:]:
-        value = summary[key]
-        print(f"  {key:<34} {value:.4g}" if isinstance(value, float) else f"  {key:<34} {value}")
+    print_key_values(summary, JSON_KEYS[4:], width=34)
     for key in ("dp_total_fuel_g", "dp_soc_final", "fuel_vs_dp_percent"):
         if key in summary:
             print(f"  {key:<34} {summary[key]:.4g}")
