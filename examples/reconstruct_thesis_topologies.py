@@ -1403,6 +1403,8 @@ def main(argv=None) -> int:
     p.add_argument("--write", action="store_true", help="write the best layouts to data/topologies/<name>.yaml")
     p.add_argument("--top", type=int, default=5, help="runner-up layouts to list")
     p.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1), help="worker processes (default: 2)")
+    p.add_argument("--feasible", metavar="MODES", default="",
+                   help="only check whether one layout meets all these rows, e.g. 2,4,5,6,9 (mode ids)")
     p.add_argument("--allow-redundant", action="store_true",
                    help="count a row met by a redundant state as met (default: only useful states count)")
     p.add_argument("--wide", action="store_true",
@@ -1426,6 +1428,13 @@ def main(argv=None) -> int:
         spec = builders[name](table[name])
         log(f"{name}: searching ({spec.note})")
         searcher = Searcher(spec, useful_only=not args.allow_redundant, jobs=args.jobs)
+        if args.feasible:
+            modes = [int(m) for m in args.feasible.split(",")]
+            rows_idx = [j for j, r in enumerate(spec.rows) if r[0] in modes]
+            ok = searcher.feasible(rows_idx)
+            print(f"{name}: rows of modes {modes} {'can' if ok else 'cannot'} be met together "
+                  f"({spec.note}; {time.time() - t0:.0f} s)")
+            continue
         n_best, leaves = searcher.best()
         ranked = rank_layouts(searcher, leaves, keep=max(args.top, 1))
         key, ss, layout, met = ranked[0]
