@@ -17,37 +17,43 @@ Progress goes to stderr, the report (markdown) to stdout.
 
 Scoring (per candidate layout)
 ------------------------------
-A row "mode m <- clutch set X" of Table 3.2 is *met* when the classified
-type of the clutch state X equals m, or when the type of its engine-off
-operating mode (``StateClass.engine_off_type``: engine unfuelled, held at
-rest where the kinematics allow) equals m.  Mode numbers are the ids of
-``MODE_TYPES.md``.  One operating mode has one type: a state whose engine-off
-mode is 2EV meets a 2EV row, not a 1EV row (leaving an MG unpowered is not
-counted as a mode of its own; the report marks such rows "weak").
+A row "mode m <- clutch set X" of Table 3.2 is *met* when the state X is useful
+(not infeasible, not redundant) and its classified type equals m, or the type of
+its engine-off operating mode (``StateClass.engine_off_type``: engine unfuelled,
+held at rest where the kinematics allow) equals m.  Mode numbers are the ids of
+``MODE_TYPES.md`` (``--swap-6-9`` reads modes 6 and 9 by their printed names).
+One operating mode has one type: a state whose engine-off mode is 2EV meets a
+2EV row, not a 1EV row (the report marks such rows "weak").
+``--allow-redundant`` also counts rows met by redundant states.
 
-Layouts are ranked lexicographically by
+Layouts are ranked lexicographically (bigger is better) by :func:`rank_key`:
 
-1. rows met;
-2. rows met by a *useful* state (not redundant with a state of fewer clutches);
-3. rows met by the state's own type (engine on, or an EV state whose engine is
-   held/idle) rather than only through its engine-off mode;
-4. simplicity: fewer permanent links, then fewer rotating (node-node)
-   clutches -- brakes are simpler: stationary, no rotating oil feed --, then
-   fewer "odd" component placements (MG not on a sun, output on a sun), then
-   fewer lock-up clutches (two nodes of one gear), then the layout text
-   (deterministic).
+1. rows met; 2. rows met counting redundant states too;
+3. fewest idle gears (a gear that works as a gear in no useful state);
+4. rows met whose mode the thesis's EMS used (Fig. 3.19b, Appendix B);
+5. a useful EV state and a useful engine-on state exist;
+6. Table 3.2 clutch sets that are useful states (whatever their type);
+7. rows of mode 6/9 met when read by their printed names;
+8. rows met by the state's own type rather than only by its engine-off mode;
+9. Appendix B samples consistent with MG1's speed relation in the listed state;
+10. (placing a clutch no row names, 3PG-2's CL3) distinct mode types offered;
+11. simplicity: fewer permanent links, then fewer rotating (node-node)
+    clutches -- brakes are simpler: stationary, no rotating oil feed --, then
+    fewer "odd" placements (MG off a sun, output on a sun), then fewer lock-up
+    clutches; 12. the layout text (deterministic).
 
 Implementation
 --------------
 The search screens millions of clutch states, so it uses a float
-re-implementation of the ``MODE_TYPES.md`` rules (:class:`FastFamily`,
-numpy SVD ranks, the same static ``A*`` and engine-off rules as
-``hevpg_modes.classify``) with branch and bound on the number of rows met.
+re-implementation of the ``MODE_TYPES.md`` rules (:class:`Fast`, numpy SVD
+ranks, the same static ``A*``, coupling, series, dof, type and engine-off rules
+as ``hevpg_modes.classify``) with a kinematic pre-check, per-structure caches
+and branch and bound on the number of unmet rows, over ``--jobs`` processes.
 Everything reported -- the chosen layouts, every row's type, useful or
 redundant -- is then recomputed with the library (exact arithmetic,
 ``classify_state`` / ``classify_topology``); the script stops with an error if
-the two ever disagree on a reported state.  ``--validate N`` compares the fast
-screen with the library on N random states.
+the two disagree on any state of a chosen layout.  ``--validate N`` compares the
+fast screen with the library on N random states.  See docs/thesis_topologies.md.
 """
 
 from __future__ import annotations
@@ -56,19 +62,18 @@ import argparse
 import csv
 import functools
 import os
-import heapq
 import itertools
 import json
 import random
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import sympy as sp
 
-from hevpg_modes.classify import MODE_TYPE_NAMES, REDUNDANT, USEFUL, classify_state, classify_topology
+from hevpg_modes.classify import MODE_TYPE_NAMES, USEFUL, classify_state, classify_topology
 from hevpg_modes.data_files import data_path
 from hevpg_modes.topology import COMPONENTS, make_topology
 
@@ -437,8 +442,6 @@ class Spec:
     rows: list  # [(mode, name, frozenset)]
     note: str = ""
 
-    def family_key(self, comps):
-        return tuple(sorted(comps.items()))
 
 
 def gear_nodes(gears):
