@@ -238,7 +238,47 @@ def test_coupling_agrees_with_graph_rule(case):
     if s.locked["output"]:
         return
     graph = _graph_coupling(topology, state, s.locked)
-    assert {c: s.coupled[c] for c in ("engine", "mg1", "mg2")} == graph
+    for c in ("engine", "mg1", "mg2"):
+        if s.coupled[c] != graph[c]:
+            # The graph rule can be fooled by two gears that "support" each
+            # other through component-free nodes (see the test below); then
+            # the static equilibrium must forbid any torque on c.
+            assert graph[c] and not s.coupled[c]
+            assert _static_torque_forbidden(s.K, c)
+
+
+def _static_torque_forbidden(K, component):
+    """True when every lossless static equilibrium Σ y_x V_x = 0 has y_component = 0."""
+    null = K.T.nullspace()
+    i = ("output", "engine", "mg1", "mg2").index(component)
+    return all(v[i] == 0 for v in null)
+
+
+def test_graph_rule_counterexample_two_gears_supporting_each_other():
+    """MODE_TYPES.md's graph cross-check says 'coupled' where no static torque path exists.
+
+    PG1 and PG2 share two component-free groups (R1 = S2 by a link, C1 = R2 by
+    a clutch); the engine sits on S1, the output on C2. Each gear's groups hold
+    a component or a node of the other gear, so the graph rule calls both gears
+    torque-carrying and the engine coupled. But the engine and output speeds
+    are independent (dof 2 with two free internal groups), and with no torque
+    on the free groups the only static equilibrium is zero torque: the engine
+    cannot drive the wheels. The static-limit A* gets this right.
+    """
+    t = make_topology(
+        {
+            "name": "loop",
+            "gears": [{"name": f"PG{i}", "ring_to_sun": 2} for i in (1, 2, 3)],
+            "components": {"engine": "PG1.S", "mg1": "PG3.S", "mg2": "PG2.C", "output": "PG2.C"},
+            "links": [["PG1.R", "PG2.S"]],
+            "clutches": {"CL1": ["PG1.C", "PG2.R"]},
+        }
+    )
+    s = classify_state(t, ["CL1"])
+    assert _graph_coupling(t, ["CL1"], s.locked)["engine"] is True
+    assert not s.coupled["engine"] and not s.locked["engine"]
+    assert _static_torque_forbidden(s.K, "engine")
+    assert s.A_star[0, 1] == 0
 
 
 def test_same_size_duplicate_state_is_redundant():
