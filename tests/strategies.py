@@ -6,6 +6,16 @@ from hypothesis import strategies as st
 
 from hevpg_modes.topology import make_topology
 
+#: A Prius-like input split (engine carrier, MG1 sun, MG2 and output ring) with a carrier brake.
+PRIUS = make_topology(
+    {
+        "name": "prius-like",
+        "gears": [{"name": "PG1", "ring_to_sun": 2.6}],
+        "components": {"engine": "PG1.C", "mg1": "PG1.S", "mg2": "PG1.R", "output": "PG1.R"},
+        "clutches": {"B1": ["PG1.C", "ground"]},
+    }
+)
+
 RATIOS = ["2", "2.6", "2.63", "3", "5/2", "1.8", "4"]
 
 

@@ -17,16 +17,8 @@ from hevpg_modes.classify import (
 )
 from hevpg_modes.topology import make_topology
 
-from strategies import topology_and_state
+from strategies import PRIUS, topology_and_state
 
-PRIUS = make_topology(
-    {
-        "name": "prius-like",
-        "gears": [{"name": "PG1", "ring_to_sun": 2.6}],
-        "components": {"engine": "PG1.C", "mg1": "PG1.S", "mg2": "PG1.R", "output": "PG1.R"},
-        "clutches": {"B1": ["PG1.C", "ground"]},
-    }
-)
 
 # Output on C2 (linked to R1), a brakeable ring R2 and a ring-to-sun clutch R2-S1.
 TWO_PG = make_topology(

@@ -16,16 +16,8 @@ from hevpg_modes.dynamics import (
 )
 from hevpg_modes.topology import make_topology
 
-from strategies import topology_and_state
+from strategies import PRIUS, topology_and_state
 
-PRIUS = make_topology(
-    {
-        "name": "prius-like",
-        "gears": [{"name": "PG1", "ring_to_sun": 2.6}],
-        "components": {"engine": "PG1.C", "mg1": "PG1.S", "mg2": "PG1.R", "output": "PG1.R"},
-        "clutches": {"B1": ["PG1.C", "ground"]},
-    }
-)
 
 FINITE_EPS = sp.Rational(1, 7)
 
