@@ -241,7 +241,35 @@ def _check_full_load(obj, section: str = "engine") -> None:
 
 
 @dataclass(frozen=True)
-class WillansEngine(Engine):
+class _ThesisFullLoadEngine(Engine):
+    """Shared limits of the engines that use the thesis's full-load curve.
+
+    ``T_max(ω) = min(polynomial(ω), max_torque_cap_nm, max_power_w / ω)``
+    (see :func:`thesis_max_torque_nm`); speed and inertia bounds as in
+    Table 3.1 / Appendix A.
+    """
+
+    max_speed_rad_s: float = 500.0
+    min_speed_on_rad_s: float = 75.0
+    inertia_kg_m2: float = 0.5
+    lower_heating_value_j_kg: float = 42.0e6
+    max_torque_polynomial: tuple = THESIS_MAX_TORQUE_POLYNOMIAL
+    max_torque_cap_nm: float = 142.0
+    max_power_w: float | None = 50e3
+
+    def _check_thesis_full_load(self):
+        object.__setattr__(self, "max_torque_polynomial", tuple(float(c) for c in self.max_torque_polynomial))
+        _check_common(self)
+        _check_full_load(self)
+
+    def max_torque_nm(self, speed_rad_s):
+        torque = thesis_max_torque_nm(speed_rad_s, self.max_torque_polynomial, self.max_torque_cap_nm,
+                                      self.max_power_w)
+        return self._bounded_max_torque(speed_rad_s, torque)
+
+
+@dataclass(frozen=True)
+class WillansEngine(_ThesisFullLoadEngine):
     """Willans-line engine model (default), calibrated to the thesis figures.
 
     The Willans approximation [2]_ writes brake torque as an affine function
@@ -300,13 +328,7 @@ class WillansEngine(Engine):
     See the module docstring, [2]_ and [3]_.
     """
 
-    max_speed_rad_s: float = 500.0
-    min_speed_on_rad_s: float = 75.0
-    inertia_kg_m2: float = 0.5
     lower_heating_value_j_kg: float = 42.0e6
-    max_torque_polynomial: tuple = THESIS_MAX_TORQUE_POLYNOMIAL
-    max_torque_cap_nm: float = 142.0
-    max_power_w: float | None = 50e3
     indicated_efficiency_peak: float = 0.38374
     indicated_efficiency_peak_speed_rad_s: float = 215.74
     indicated_efficiency_curvature_low_s2_rad2: float = 2.0e-6
@@ -316,9 +338,7 @@ class WillansEngine(Engine):
     loss_torque_quadratic_nm_s2_rad2: float = 5.44e-5
 
     def __post_init__(self):
-        object.__setattr__(self, "max_torque_polynomial", tuple(float(c) for c in self.max_torque_polynomial))
-        _check_common(self)
-        _check_full_load(self)
+        self._check_thesis_full_load()
         if not 0 < self.indicated_efficiency_peak < 1:
             raise ComponentError(
                 f"engine.indicated_efficiency_peak must be in (0, 1), got {self.indicated_efficiency_peak!r}"
@@ -335,11 +355,6 @@ class WillansEngine(Engine):
                 "engine: the indicated-efficiency curvatures make e(ω) <= 0 inside "
                 f"[0, max_speed_rad_s] (minimum {lowest:.3g}); reduce them"
             )
-
-    def max_torque_nm(self, speed_rad_s):
-        torque = thesis_max_torque_nm(speed_rad_s, self.max_torque_polynomial, self.max_torque_cap_nm,
-                                      self.max_power_w)
-        return self._bounded_max_torque(speed_rad_s, torque)
 
     def indicated_efficiency(self, speed_rad_s):
         """``e(ω)`` [-], the slope of the Willans line at speed ``ω``."""
@@ -408,7 +423,7 @@ def calibrate_willans(peak_efficiency: float = 0.33, peak_speed_rad_s: float = 2
 
 
 @dataclass(frozen=True)
-class ThesisQuinticEngine(Engine):
+class ThesisQuinticEngine(_ThesisFullLoadEngine):
     """The thesis's printed fuel map (eq. 3.3), "as published": unreliable.
 
     Fuel per cycle ``q`` [mm³/cycle] is a bivariate quintic
@@ -447,26 +462,13 @@ class ThesisQuinticEngine(Engine):
         780, the factor in the printed efficiency.
     """
 
-    max_speed_rad_s: float = 500.0
-    min_speed_on_rad_s: float = 75.0
-    inertia_kg_m2: float = 0.5
     lower_heating_value_j_kg: float = 46.0e6
-    max_torque_polynomial: tuple = THESIS_MAX_TORQUE_POLYNOMIAL
-    max_torque_cap_nm: float = 142.0
-    max_power_w: float | None = 50e3
     fuel_density_kg_m3: float = 780.0
 
     def __post_init__(self):
-        object.__setattr__(self, "max_torque_polynomial", tuple(float(c) for c in self.max_torque_polynomial))
-        _check_common(self)
-        _check_full_load(self)
+        self._check_thesis_full_load()
         if not np.isfinite(self.fuel_density_kg_m3) or self.fuel_density_kg_m3 <= 0:
             raise ComponentError(f"engine.fuel_density_kg_m3 must be positive, got {self.fuel_density_kg_m3!r}")
-
-    def max_torque_nm(self, speed_rad_s):
-        torque = thesis_max_torque_nm(speed_rad_s, self.max_torque_polynomial, self.max_torque_cap_nm,
-                                      self.max_power_w)
-        return self._bounded_max_torque(speed_rad_s, torque)
 
     @staticmethod
     def fuel_per_cycle_mm3(speed_rad_s, torque_nm):
