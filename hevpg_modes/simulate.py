@@ -91,6 +91,7 @@ from .classify import classify_state
 from .dynamics import kinematics, node_inertias
 from .errors import HevpgError
 from .policy import Policy, SetPoint
+from .shifting import ShiftStep, plan_shift
 from .topology import COMPONENTS, GROUND, Topology
 
 __all__ = [
@@ -206,6 +207,14 @@ class SimConfig:
     soc_update_s : float [s]
         Period at which the SoC seen by the supervisor is updated (the
         component models are evaluated in vectorised blocks of this length).
+    shift_planning : bool
+        Order the clutch releases and engagements of a shift by
+        :func:`hevpg_modes.shifting.plan_shift` (no synchronisation in an
+        under-actuated state); ``False``: release all, then engage all.
+    max_sync_aborts, blocked_mode_s : int, float [s]
+        A clutch state whose synchronisation is abandoned this many times in a
+        row is not requested again for ``blocked_mode_s`` (the supervisor falls
+        back to its most used executable engine-off mode).
     """
 
     dt_s: float = 0.01
@@ -239,6 +248,9 @@ class SimConfig:
     supervisor_period_s: float = 0.1
     slip_row_weight: float = 1e-3
     soc_update_s: float = 1.0
+    shift_planning: bool = True
+    max_sync_aborts: int = 4
+    blocked_mode_s: float = 5.0
 
     def __post_init__(self):
         for key in ("dt_s", "free_node_inertia_kg_m2", "driver_time_constant_s", "driver_integral_time_s",
@@ -783,6 +795,9 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
     sp_ = None
     policy.reset()
     t_e_cmd = 0.0
+    plan: list = []
+    aborts: dict[str, int] = {}
+    blocked_until: dict[str, float] = {}
 
     # --- records
     cols = ["time_s", "ref_speed_m_s", "speed_m_s", "wheel_force_demand_n", "output_torque_demand_nm",
@@ -843,6 +858,40 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
         soc_seen = soc
         chunk_start = end
 
+    def speeds_ok(st: GearState, w_out: float) -> bool:
+        """Speeds tied to the output within the components' ranges (an intermediate state of a shift)."""
+        for c in (ENG, MG1, MG2):
+            ratio = st.tied_ratio[c]
+            if ratio is None or st.locked[c]:
+                continue
+            w = ratio * w_out
+            if c == ENG:
+                if w > w_max_e:
+                    return False
+            elif not (mg_lim[c - MG1][2] <= w <= mg_lim[c - MG1][3]):
+                return False
+        return True
+
+    def advance(steps: list, t: float) -> tuple:
+        """Open the clutches of the leading release steps; return the clutches to synchronise next."""
+        nonlocal prev_slips, sync_t0
+        while steps and steps[0].kind == "release":
+            rel = steps.pop(0).clutches
+            switch(gb.state(tuple(c for c in state.clutches if c not in rel)), "release", t, "+".join(rel))
+        if not steps:
+            return ()
+        prev_slips = None
+        sync_t0 = t
+        return tuple(c for c in steps.pop(0).clutches if c not in state.clutches)
+
+    def note_abort(st: GearState, t: float) -> None:
+        """A synchronisation into ``st`` was abandoned: after ``max_sync_aborts`` in a row it is blocked."""
+        count = aborts.get(st.label, 0) + 1
+        aborts[st.label] = count
+        if count >= cfg.max_sync_aborts:
+            blocked_until[st.label] = t + cfg.blocked_mode_s
+            aborts[st.label] = 0
+
     seg_last = len(v_list) - 2
     for k in range(n_steps):
         t = t0 + k * dt
@@ -869,25 +918,28 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
         if k % sup_every == 0:
             sp_ = policy.setpoint(t, v_filt, tdem_filt, soc_seen)
         req = sp_.mode
-        if not feasible(req, w_out):
-            req = next((i for i in ev_order if feasible(i, w_out)), mode_idx)
+        if not feasible(req, w_out) or blocked_until.get(modes[req][0].label, -1.0) > t:
+            # out of range, or a state whose synchronisation keeps failing: the most used
+            # executable engine-off mode instead
+            req = next((i for i in ev_order if feasible(i, w_out)
+                        and blocked_until.get(modes[i][0].label, -1.0) <= t), mode_idx)
         req_state, req_on = modes[req]
         if req_state is not target and t - last_request_t >= cfg.min_mode_dwell_s:
             if syncing:
                 # a new request during synchronisation: the running one is abandoned
                 _log_event(events, t, "abort", state, state, "+".join(syncing), sync_t0)
-                syncing = ()
+                syncing, plan = (), []
             last_request_t = t
             target = req_state
-            release = tuple(c for c in state.clutches if c not in target.clutches)
-            if release:
-                switch(gb.state(tuple(c for c in state.clutches if c in target.clutches)), "release", t,
-                       "+".join(release))
-            engage = tuple(c for c in target.clutches if c not in state.clutches)
-            if engage:
-                syncing = engage
-                prev_slips = None
-                sync_t0 = t
+            if cfg.shift_planning:
+                running = modes[req][1] and w_min_on <= w_e <= w_max_e and not state.locked[ENG]
+                plan = plan_shift(gb.state, state.clutches, target.clutches, running,
+                                  lambda st: speeds_ok(st, w_out))
+            else:
+                plan = [ShiftStep(kind, cl) for kind, cl in (
+                    ("release", tuple(c for c in state.clutches if c not in target.clutches)),
+                    ("engage", tuple(c for c in target.clutches if c not in state.clutches))) if cl]
+            syncing = advance(plan, t)
         if req_state is target:
             mode_idx = req
         if syncing:
@@ -899,8 +951,9 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
             done = [c for c, sl, p in zip(syncing, slips, prev_slips)
                     if abs(sl) < cfg.sync_slip_rad_s or (sl * p <= 0.0 and abs(sl) < 4 * cfg.sync_slip_rad_s)]
             if len(done) == len(syncing):
-                switch(target, "lock", t, "+".join(syncing))
-                syncing = ()
+                switch(gb.state(state.clutches + syncing), "lock", t, "+".join(syncing))
+                syncing = advance(plan, t)
+                slips = [float(gb.slip_row(state, c) @ xi) for c in syncing]
             elif done:
                 # clutches lock one by one as they synchronise: the partly locked state may be the
                 # one in which the others can be synchronised (e.g. an engine that can only be
@@ -911,13 +964,16 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
                 slips = [slips[i] for i in keep]
             elif t - sync_t0 >= cfg.sync_max_s:
                 _log_event(events, t, "abort", state, state, "+".join(syncing), sync_t0)
-                syncing = ()
+                note_abort(target, t)
+                syncing, plan = (), []
                 target = state
             prev_slips = slips if syncing else None
-            if not syncing:
-                w = state.K @ xi
-                w_out, w_e, w_1, w_2 = float(w[0]), float(w[1]), float(w[2]), float(w[3])
-                v = w_out * w_to_v
+            if not syncing and not plan and state is target:
+                aborts.pop(target.label, None)
+            # a lock may have changed the state: the speeds in its coordinates
+            w = state.K @ xi
+            w_out, w_e, w_1, w_2 = float(w[0]), float(w[1]), float(w[2]), float(w[3])
+            v = w_out * w_to_v
         # ---- engine command
         # (during synchronisation mode_idx is already the target's: an engine that the target
         # stops is cut at once, one that it keeps running stays fuelled)

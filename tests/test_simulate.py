@@ -381,16 +381,11 @@ def test_cli_needs_a_topology_or_all():
 #: Measured failures, with their reason (docs/simulation.md §8).  They are xfail, not skipped: the
 #: tests still run and report, and pass the day the cause is fixed.
 KNOWN = {
-    ("2PG-2", "table"): "RMS 1.66 km/h: 54 s of shortfall in the parallel-EVT mode (type 7), where the wheel "
-                        "torque is set by the engine torque, so moving the engine to the DP's speed costs "
-                        "wheel torque the quasi-static DP does not see (followable RMS 0.07 km/h)",
-    ("3PG-1", "table"): "the DP's CL1 -> CL2+CL3 change at 65 s needs the engine spun up to 1.5x the output "
-                        "speed with MG2 power-limited; the synchronisation never completes (74 aborts), the "
-                        "car runs in CL3 from there: RMS 36 km/h, fuel +37%",
-    ("3PG-1", "feedback"): "as the table: the synchronisation into CL2 never completes",
-    ("2PG-1", "feedback"): "the map asks for the series mode CL3 at speed, reached from 2EV only through the "
-                           "3-DoF neutral state in which both MGs are power-limited; the synchronisation never "
-                           "completes",
+    ("2PG-2", "table"): "RMS 1.65 km/h: every state of this reconstruction in which the engine can turn "
+                        "cranks it through MG2 alone with the reaction on the wheels, and at the DP's engine "
+                        "starts MG2 is at its 60 kW limit, so each start costs 2-10 km/h of speed; the DP's "
+                        "parallel-EVT mode (wheel torque = 1.38 x engine torque <= 191 N m) then has little "
+                        "reserve to catch up (followable RMS 0.07 km/h)",
 }
 
 

@@ -1,0 +1,157 @@
+"""Shift sequencing: the order in which clutches open and close in a change of clutch state.
+
+A change from clutch state ``old`` to ``new`` can be executed in many orders:
+open every clutch that ``new`` does not have, then synchronise and close the
+ones it adds (the simplest order); or close a new clutch first and open the
+old ones afterwards; or go through a third state. The order matters because
+every synchronisation happens *in* an intermediate state, and in some of them
+the actuators cannot control every speed. Example (2PG-1, from 2EV
+``CL1+CL2`` to the series mode ``CL3``): opening both clutches first leaves
+the 3-DoF neutral state ``none``, in which two MGs must hold the engine, drive
+the wheels and synchronise ``CL3`` -- three directions, two actuators, and the
+synchronisation never completes. Opening ``CL1`` only, synchronising ``CL3``
+in the EV state ``CL2`` (two speeds, two MGs), then opening ``CL2`` works.
+
+:func:`plan_shift` keeps the simplest order unless it synchronises in an
+*under-actuated* state -- one with more free speeds than actuators that can
+act in it (its unlocked MGs, plus the engine when it is running) -- and
+another order exists whose every synchronisation is in a fully actuated
+state; it then takes the shortest such order (a search over clutch sets
+between ``old`` and ``new``, monotone: it only opens clutches that ``new``
+lacks and only closes clutches that ``new`` has). The rule is conservative
+on purpose: counting actuators is necessary, not sufficient, and the
+simplest order does work in some under-actuated states (a synchronisation in
+a state whose output is decoupled needs no actuator for the wheels; measured
+on 3PG-1, where the alternative through a coupled state failed). States that
+lock the vehicle or the whole gearbox, or that the caller rejects (speeds out
+of range), are never visited.
+"""
+
+from __future__ import annotations
+
+import heapq
+from dataclasses import dataclass
+from itertools import combinations
+from typing import Callable
+
+__all__ = ["ShiftStep", "actuation_deficit", "plan_shift"]
+
+OUT, ENG, MG1, MG2 = 0, 1, 2, 3
+
+#: cost of one synchronisation and of opening clutches (shortest order first)
+SYNC_COST, RELEASE_COST = 1.0, 0.1
+
+
+@dataclass(frozen=True)
+class ShiftStep:
+    """One step of a shift.
+
+    Attributes
+    ----------
+    kind : str
+        ``"release"`` (open at once) or ``"engage"`` (synchronise, then lock).
+    clutches : tuple of str
+    """
+
+    kind: str
+    clutches: tuple
+
+
+def actuation_deficit(state, engine_running: bool) -> int:
+    """Free speeds of ``state`` that no actuator can move: ``max(0, n_free - n_actuators)``.
+
+    Parameters
+    ----------
+    state : hevpg_modes.simulate.GearState
+    engine_running : bool
+        The engine is fuelled and can be used as an actuator.
+    """
+    n_act = sum(1 for i in (MG1, MG2) if not state.locked[i])
+    if engine_running and not state.locked[ENG] and state.active[ENG]:
+        n_act += 1
+    return max(0, state.n_free - n_act)
+
+
+def plan_shift(state_of: Callable, old: tuple, new: tuple, engine_running: bool,
+               allowed: Callable | None = None) -> list[ShiftStep]:
+    """Order of clutch releases and engagements from ``old`` to ``new``.
+
+    Parameters
+    ----------
+    state_of : callable
+        ``state_of(clutches) -> GearState`` (e.g. :meth:`Gearbox.state`); may raise
+        for a state that locks the gearbox (it is then not visited).
+    old, new : tuple of str
+        Engaged clutches now and after the shift.
+    engine_running : bool
+        The engine runs through the shift (it can act as an actuator).
+    allowed : callable, optional
+        ``allowed(GearState) -> bool``: intermediate states the caller accepts
+        (e.g. tied speeds within range at the current vehicle speed).
+
+    Returns
+    -------
+    list of ShiftStep
+        Empty when ``old == new``. The simplest order (release all, then
+        engage all) is returned when nothing better exists.
+    """
+    start, goal = frozenset(old), frozenset(new)
+    if start == goal:
+        return []
+    cache: dict = {}
+
+    def ok(clutches: frozenset):
+        if clutches not in cache:
+            try:
+                st = state_of(tuple(sorted(clutches)))
+            except Exception:  # a state that locks the whole gearbox
+                st = None
+            good = st is not None and not st.locked[OUT] and (
+                clutches in (start, goal) or allowed is None or allowed(st))
+            cache[clutches] = st if good else None
+        return cache[clutches]
+
+    def actuated(clutches: frozenset) -> bool:
+        st = ok(clutches)
+        return st is not None and actuation_deficit(st, engine_running) == 0
+
+    simple = []
+    if start - goal:
+        simple.append(ShiftStep("release", tuple(sorted(start - goal))))
+    if goal - start:
+        simple.append(ShiftStep("engage", tuple(sorted(goal - start))))
+    # The simplest order is kept unless it synchronises in an under-actuated state and another
+    # order synchronises only in fully actuated ones (counting actuators is a necessary condition,
+    # not a sufficient one: a decoupled output, for example, needs no actuator while synchronising).
+    if not (goal - start) or actuated(start & goal):
+        return simple
+
+    def moves(c: frozenset):
+        release, engage = sorted(c - goal), sorted(goal - c)
+        for r in range(1, len(release) + 1):
+            for sub in combinations(release, r):
+                yield "release", sub, RELEASE_COST
+        if engage and actuated(c):
+            for r in range(1, len(engage) + 1):
+                for sub in combinations(engage, r):
+                    yield "engage", sub, SYNC_COST
+
+    best = {start: 0.0}
+    heap = [(0.0, 0, start, ())]
+    counter = 1
+    while heap:
+        cost, _, c, path = heapq.heappop(heap)
+        if c == goal:
+            return [ShiftStep(kind, sub) for kind, sub in path]
+        if cost > best.get(c, float("inf")):
+            continue
+        for kind, sub, step_cost in moves(c):
+            nxt = c - set(sub) if kind == "release" else c | set(sub)
+            if nxt != goal and ok(nxt) is None:
+                continue
+            new_cost = cost + step_cost
+            if new_cost < best.get(nxt, float("inf")) - 1e-12:
+                best[nxt] = new_cost
+                heapq.heappush(heap, (new_cost, counter, nxt, path + ((kind, tuple(sub)),)))
+                counter += 1
+    return simple
