@@ -91,7 +91,8 @@ from .classify import classify_state
 from .dynamics import kinematics, node_inertias
 from .errors import HevpgError
 from .policy import Policy, SetPoint
-from .shifting import ShiftStep, plan_shift
+from .capability import capability_tables
+from .shifting import ShiftStep, actuation_deficit, plan_shift
 from .topology import COMPONENTS, GROUND, Topology
 
 __all__ = [
@@ -207,6 +208,14 @@ class SimConfig:
     soc_update_s : float [s]
         Period at which the SoC seen by the supervisor is updated (the
         component models are evaluated in vectorised blocks of this length).
+    start_deferral_s, start_deferral_demand_nm : float [s], float [N m]
+        Engine-start deferral: a requested engine start that has to be cranked
+        in an under-actuated state (:func:`hevpg_modes.shifting.actuation_deficit`
+        > 0 with the engine unfuelled: the crank torque can only come out of the
+        wheel torque, e.g. 2PG-2's ``none``) waits in the current engine-off
+        mode while the driver asks for more than ``start_deferral_demand_nm``
+        and that mode can deliver it (:mod:`hevpg_modes.capability`), for at
+        most ``start_deferral_s``; 0 disables it.
     shift_planning : bool
         Order the clutch releases and engagements of a shift by
         :func:`hevpg_modes.shifting.plan_shift` (no synchronisation in an
@@ -248,6 +257,8 @@ class SimConfig:
     supervisor_period_s: float = 0.1
     slip_row_weight: float = 1e-3
     soc_update_s: float = 1.0
+    start_deferral_s: float = 8.0
+    start_deferral_demand_nm: float = 40.0
     shift_planning: bool = True
     max_sync_aborts: int = 4
     blocked_mode_s: float = 5.0
@@ -757,23 +768,24 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
     modes = [(gb.state(c), on) for c, on in policy.modes]
     ev_order = sorted(range(len(modes)), key=lambda i: (modes[i][1], i))
 
-    def feasible(i: int, w_out: float) -> bool:
-        st, on = modes[i]
+    def speeds_ok(st: GearState, w_out: float, engine_on: bool = False) -> bool:
+        """Speeds tied to the output within the components' ranges (a fuelled engine within its
+        fuelled range)."""
         for c in (ENG, MG1, MG2):
             ratio = st.tied_ratio[c]
             if ratio is None or st.locked[c]:
                 continue
             w = ratio * w_out
             if c == ENG:
-                if on and not (w_min_on <= w <= w_max_e):
+                if w > w_max_e or (engine_on and w < w_min_on):
                     return False
-                if w > w_max_e:
-                    return False
-            else:
-                lo, hi = mg_lim[c - MG1][2], mg_lim[c - MG1][3]
-                if not (lo <= w <= hi):
-                    return False
+            elif not (mg_lim[c - MG1][2] <= w <= mg_lim[c - MG1][3]):
+                return False
         return True
+
+    def feasible(i: int, w_out: float) -> bool:
+        st, on = modes[i]
+        return speeds_ok(st, w_out, on)
 
     # --- state
     state = gb.state(modes[0][0].clutches) if modes else gb.state(())
@@ -804,7 +816,8 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
             "output_torque_nm", "brake_torque_nm", "shortfall_nm", "road_load_torque_nm", "engine_on",
             "engine_speed_rad_s", "engine_torque_nm", "mg1_speed_rad_s", "mg1_torque_nm", "mg2_speed_rad_s",
             "mg2_torque_nm", "output_speed_rad_s", "state_code", "request_code", "synchronising",
-            "w_out_end", "w_e_end", "w_1_end", "w_2_end", "ext_torque_nm", "hold_loss_j", "soc_seen"]
+            "w_out_end", "w_e_end", "w_1_end", "w_2_end", "ext_torque_nm", "hold_loss_j", "engine_hold_loss_j",
+            "soc_seen"]
     rec = {c: np.zeros(n_steps) for c in cols}
     R_ = {c: rec[c] for c in cols}
     state_codes: dict[str, int] = {}
@@ -858,20 +871,6 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
         soc_seen = soc
         chunk_start = end
 
-    def speeds_ok(st: GearState, w_out: float) -> bool:
-        """Speeds tied to the output within the components' ranges (an intermediate state of a shift)."""
-        for c in (ENG, MG1, MG2):
-            ratio = st.tied_ratio[c]
-            if ratio is None or st.locked[c]:
-                continue
-            w = ratio * w_out
-            if c == ENG:
-                if w > w_max_e:
-                    return False
-            elif not (mg_lim[c - MG1][2] <= w <= mg_lim[c - MG1][3]):
-                return False
-        return True
-
     def advance(steps: list, t: float) -> tuple:
         """Open the clutches of the leading release steps; return the clutches to synchronise next."""
         nonlocal prev_slips, sync_t0
@@ -891,6 +890,38 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
         if count >= cfg.max_sync_aborts:
             blocked_until[st.label] = t + cfg.blocked_mode_s
             aborts[st.label] = 0
+
+    # engine-start deferral: what each policy mode can deliver at the output (hevpg_modes.capability)
+    caps = {}
+    if cfg.start_deferral_s > 0.0:
+        top_w_out = 1.2 * max(float(np.max(v_ref_samples)), 1.0) / w_to_v
+        caps = {(tab.clutches, tab.engine_on): tab for tab in capability_tables(topology, pt, top_w_out)}
+    mode_of = {(st.clutches, on): i for i, (st, on) in enumerate(modes)}
+
+    def cap_of(i: int, w_out: float) -> float:
+        st, on = modes[i]
+        tab = caps.get((st.clutches, on))
+        return tab.max_output_torque(w_out) if tab is not None else -math.inf
+
+    deferral = {"t0": None}
+
+    def defer_start(req: int, t: float, w_out: float, w_e: float, demand_nm: float) -> int:
+        """Engine-start deferral: a start that must be cranked in an under-actuated state (its crank
+        torque comes out of the wheel torque) waits, in the current engine-off mode, for a moment of
+        low demand -- as long as that mode can give the driver's torque, at most start_deferral_s."""
+        st, on = modes[req]
+        running = w_min_on <= w_e <= w_max_e
+        cur = mode_of.get((state.clutches, False))
+        if (not on or running or st is state or syncing or cur is None
+                or actuation_deficit(st, engine_running=False) == 0):
+            deferral["t0"] = None
+            return req
+        if deferral["t0"] is None:
+            deferral["t0"] = t
+        if (t - deferral["t0"] < cfg.start_deferral_s and demand_nm > cfg.start_deferral_demand_nm
+                and cap_of(cur, w_out) >= demand_nm and feasible(cur, w_out)):
+            return cur
+        return req
 
     seg_last = len(v_list) - 2
     for k in range(n_steps):
@@ -923,6 +954,8 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
             # executable engine-off mode instead
             req = next((i for i in ev_order if feasible(i, w_out)
                         and blocked_until.get(modes[i][0].label, -1.0) <= t), mode_idx)
+        if cfg.start_deferral_s > 0.0:
+            req = defer_start(req, t, w_out, w_e, t_dem)
         req_state, req_on = modes[req]
         if req_state is not target and t - last_request_t >= cfg.min_mode_dwell_s:
             if syncing:
@@ -1120,6 +1153,15 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
             lam = -w_out_new / state.A_star[OUT, OUT]
             xi_new = xi_new + lam * state.Phi[:, OUT]
             hold = ke0 - state.kinetic_energy_j(xi_new)
+        engine_hold = 0.0
+        w_e_new = float(state.K[ENG] @ xi_new)
+        if w_e_new < 0.0 and not state.locked[ENG] and state.A_star[ENG, ENG] > 1e-12:
+            # an engine does not turn backwards: its friction and compression (or a one-way clutch)
+            # stop it at zero -- an impulse on the engine node, its energy dissipated
+            ke0 = state.kinetic_energy_j(xi_new)
+            lam = -w_e_new / state.A_star[ENG, ENG]
+            xi_new = xi_new + lam * state.Phi[:, ENG]
+            engine_hold = ke0 - state.kinetic_energy_j(xi_new)
         w_new = state.K @ xi_new
         # ---- controller states
         if control_engine and not saturated:
@@ -1157,6 +1199,7 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
         R_["w_2_end"][k] = w_new[3]
         R_["ext_torque_nm"][k] = T[OUT]
         R_["hold_loss_j"][k] = hold
+        R_["engine_hold_loss_j"][k] = engine_hold
         R_["soc_seen"][k] = soc_seen
         xi = xi_new
         if not np.all(np.isfinite(xi)) or abs(float(xi @ xi)) > 1e12:
@@ -1317,12 +1360,13 @@ def _finish(topology, cycle, policy, pt, cfg, gb, rec, batt_power, soc_trace, so
     road = float(np.sum(rec["road_load_torque_nm"] * mid["out"]) * dt)
     brake_work = float(-np.sum(rec["brake_torque_nm"] * mid["out"]) * dt)
     hold = float(rec["hold_loss_j"].sum())
+    engine_hold = float(rec["engine_hold_loss_j"].sum())
     gb0 = gb.state(state.clutches)
     ke_final = gb0.kinetic_energy_j(xi)
     e_batt = float(batt_power.sum() * dt)
     e_fuel = engine_fuel * 1e-3 * pt.engine.lower_heating_value_j_kg
     sources = w_engine + w_mg1 + w_mg2
-    sinks = road + brake_work + hold + clutch_loss + ke_final
+    sinks = road + brake_work + hold + engine_hold + clutch_loss + ke_final
     gross = float(np.sum(np.abs(rec["engine_torque_nm"] * mid["e"]) + np.abs(rec["mg1_torque_nm"] * mid["1"])
                          + np.abs(rec["mg2_torque_nm"] * mid["2"])) * dt)
     energy = {
@@ -1335,6 +1379,7 @@ def _finish(topology, cycle, policy, pt, cfg, gb, rec, batt_power, soc_trace, so
         "road_load_j": road,
         "friction_brake_j": brake_work + hold,
         "clutch_loss_j": float(clutch_loss),
+        "engine_stop_j": engine_hold,
         "kinetic_energy_final_j": ke_final,
         "residual_j": sources - sinks,
         "gross_actuator_work_j": gross,

@@ -378,27 +378,10 @@ def test_cli_needs_a_topology_or_all():
 
 
 # ----------------------------------------------------------------- the issue's checks, full US06 (slow)
-#: Measured failures, with their reason (docs/simulation.md §8).  They are xfail, not skipped: the
-#: tests still run and report, and pass the day the cause is fixed.
-KNOWN = {
-    ("2PG-2", "table"): "RMS 1.65 km/h: every state of this reconstruction in which the engine can turn "
-                        "cranks it through MG2 alone with the reaction on the wheels, and at the DP's engine "
-                        "starts MG2 is at its 60 kW limit, so each start costs 2-10 km/h of speed; the DP's "
-                        "parallel-EVT mode (wheel torque = 1.38 x engine torque <= 191 N m) then has little "
-                        "reserve to catch up (followable RMS 0.07 km/h)",
-}
-
-
-def _presets(supervisor="table", check="speed"):
+def _presets():
     installed = set(preset_names())
-    params = []
-    for p in THESIS_PRESETS:
-        marks = [pytest.mark.skipif(p not in installed, reason=f"preset {p} not installed")]
-        reason = KNOWN.get((p, supervisor))
-        if reason and check != "energy" and not (check == "fuel" and p == "2PG-2"):
-            marks.append(pytest.mark.xfail(reason=reason, strict=False))
-        params.append(pytest.param(p, marks=marks, id=p))
-    return params
+    return [pytest.param(p, marks=pytest.mark.skipif(p not in installed, reason=f"preset {p} not installed"), id=p)
+            for p in THESIS_PRESETS]
 
 
 @pytest.fixture(scope="module")
@@ -426,15 +409,16 @@ def test_us06_speed_tracking(preset, dp_runs):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("preset", _presets(check="energy"))
+@pytest.mark.parametrize("preset", _presets())
 def test_us06_energy_balance_and_continuity(preset, dp_runs):
     res, _ = dp_runs(preset)
     assert abs(res.energy["closure"]) < 0.01
     assert (res.events["vehicle_speed_jump_kmh"] < 0.05).all()
+    assert res.frame["engine_speed_rad_s"].min() >= -1e-9  # an engine never turns backwards
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("preset", _presets(check="fuel"))
+@pytest.mark.parametrize("preset", _presets())
 def test_us06_fuel_within_5_percent_of_the_dp(preset, dp_runs):
     """Forward total fuel (engine + equivalent, thesis accounting) within 5% of the DP's, same policy."""
     res, dp = dp_runs(preset)
@@ -442,10 +426,11 @@ def test_us06_fuel_within_5_percent_of_the_dp(preset, dp_runs):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("preset", _presets("feedback"))
+@pytest.mark.parametrize("preset", _presets())
 def test_us06_feedback_supervisor_follows(preset, dp_runs):
+    """The DP policy as a state-feedback map (measured 0.08-0.53 km/h)."""
     res, _ = dp_runs(preset, "feedback")
-    assert res.summary["speed_rms_kmh"] < 2.0
+    assert res.summary["speed_rms_kmh"] < 1.0
 
 
 @pytest.mark.slow

@@ -1,0 +1,100 @@
+"""Mode capability tables (hevpg_modes.capability), checked against hand-derived gear physics."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from hevpg_modes.capability import capability_tables
+from hevpg_modes.components.params import load_powertrain
+from hevpg_modes.cycles import DriveCycle
+from hevpg_modes.policy import TimeTablePolicy
+from hevpg_modes.simulate import SimConfig, simulate
+from hevpg_modes.topology import load_topology
+
+K2 = 2.63  # PG2 ring-to-sun ratio of 2PG-2
+
+
+@pytest.fixture(scope="module")
+def pt():
+    return load_powertrain()
+
+
+@pytest.fixture(scope="module")
+def tables_2pg2(pt):
+    return {(t.clutches, t.engine_on): t for t in capability_tables(load_topology("2PG-2"), pt, 460.0)}
+
+
+def test_1ev_is_mg2_through_the_sun_to_carrier_reduction(tables_2pg2, pt):
+    """2PG-2, CL3 (ring held): output = (1 + k) T_mg2, MG2 at (1 + k) ω_out, torque- and power-limited."""
+    tab = tables_2pg2[(("CL3",), False)]
+    for w_out in (0.0, 50.0, 150.0, 230.0):
+        w_mg2 = (1 + K2) * w_out
+        expected = (1 + K2) * float(pt.mg2.max_torque_nm(np.array(w_mg2)))
+        assert tab.max_output_torque(w_out) == pytest.approx(expected, rel=1e-6)
+    # beyond MG2's top speed the mode is infeasible
+    assert tab.max_output_torque(1.05 * pt.mg2.max_speed_rad_s / (1 + K2)) == -np.inf
+
+
+def test_parallel_evt_is_limited_by_the_engine(tables_2pg2, pt):
+    """2PG-2, no clutch (type 7): the sun reacts the ring, so T_out = (1 + 1/k) T_e and T_mg2 = T_e / k.
+    Brute force over the engine speed (MG2 speed from Willis, both torque limits) gives the maximum."""
+    tab = tables_2pg2[((), True)]
+    eng = pt.engine
+    for w_out in (60.0, 150.0, 230.0, 320.0):
+        w_e = np.linspace(eng.min_speed_on_rad_s, eng.max_speed_rad_s, 4001)
+        w_mg2 = (1 + K2) * w_out - K2 * w_e
+        ok = (w_mg2 >= pt.mg2.min_speed_rad_s) & (w_mg2 <= pt.mg2.max_speed_rad_s)
+        t_e = np.minimum(eng.max_torque_nm(w_e), K2 * pt.mg2.max_torque_nm(w_mg2))
+        brute = float(np.max(np.where(ok, t_e, -np.inf))) * (1 + 1 / K2)
+        # the table grids the engine speed with 41 points: never above the true maximum, within 1% of it
+        assert 0.99 * brute <= tab.max_output_torque(w_out) <= brute * (1 + 1e-9)
+        assert eng.min_speed_on_rad_s <= tab.engine_speed(w_out) <= eng.max_speed_rad_s
+
+
+def test_engine_off_modes_report_a_resting_engine(tables_2pg2):
+    tab = tables_2pg2[(("CL1", "CL3"), False)]
+    assert tab.engine_speed(100.0) == 0.0
+    assert tab.max_output_torque(100.0) > tables_2pg2[(("CL3",), False)].max_output_torque(100.0)
+
+
+def test_bad_speed_range_is_rejected(pt):
+    with pytest.raises(ValueError, match="max_output_speed_rad_s"):
+        capability_tables(load_topology("2PG-2"), pt, 0.0)
+
+
+def _start_under_load_case():
+    """2PG-2 accelerating in 1EV (CL3) to 75 km/h, asked at 12 s, still under load, for the parallel-EVT
+    mode with the engine on (a start that cranks through MG2 with the reaction on the wheels), then
+    cruising from 20 s."""
+    t = np.arange(0.0, 41.0)
+    v = np.minimum(t, 20.0) / 20.0 * 75.0 / 3.6
+    frame = pd.DataFrame({
+        "time_s": t[:-1], "speed_m_s": v[:-1], "output_torque_demand_nm": 0.0,
+        "clutch_state": ["CL3" if x < 12 else "none" for x in t[:-1]],
+        "engine_on": [bool(x >= 12) for x in t[:-1]],
+        "engine_speed_rad_s": [0.0 if x < 12 else 300.0 for x in t[:-1]],
+        "engine_torque_nm": [0.0 if x < 12 else 60.0 for x in t[:-1]],
+        "mg1_torque_nm": 0.0, "mg2_torque_nm": 0.0,
+    })
+    return DriveCycle("1ev-then-start", t, v), frame
+
+
+def test_engine_start_under_load_is_deferred_to_low_demand(pt):
+    topo = load_topology("2PG-2")
+    cycle, frame = _start_under_load_case()
+    runs = {d: simulate(topo, cycle, TimeTablePolicy(frame, topo), pt, SimConfig(dt_s=0.02, start_deferral_s=d))
+            for d in (8.0, 0.0)}
+    deferred, immediate = runs[8.0], runs[0.0]
+    first_on = lambda r: float(r.frame.loc[r.frame["engine_on"], "time_s"].min())
+    # the deferred start waits for the cruise and then happens; the immediate one starts under load
+    assert first_on(immediate) < 13.5
+    assert 19.0 <= first_on(deferred) <= 21.0 + 2.0
+    assert deferred.frame["clutch_state"].iloc[-1] == "none" and bool(deferred.frame["engine_on"].iloc[-1])
+    # and costs the driver far less speed (measured: see docs/simulation.md §4)
+    assert deferred.summary["speed_max_error_kmh"] < 0.5 * immediate.summary["speed_max_error_kmh"]
+    assert deferred.summary["speed_rms_kmh"] < immediate.summary["speed_rms_kmh"]
+    for r in (deferred, immediate):
+        assert r.frame["engine_speed_rad_s"].min() >= -1e-9  # never turns backwards
+        assert abs(r.energy["closure"]) < 1e-6
