@@ -44,7 +44,21 @@ N₊ᵀ J N ξ``, the impulsive clutch torque), so the jump that remains is of t
 order of the slip threshold and its (tiny) energy loss is booked as clutch
 loss.  The output torque during synchronisation comes from
 whatever is coupled in the intermediate state (MG2 in every preset), which is
-how the torque interruption is filled.
+how the torque interruption is filled.  The order of releases and engagements
+of a shift is chosen by :func:`hevpg_modes.shifting.plan_shift` (never a
+synchronisation in an under-actuated state when a fully actuated order
+exists); a state whose synchronisation is abandoned ``max_sync_aborts`` times
+in a row is not requested for ``blocked_mode_s``.
+
+Supervisor additions
+--------------------
+Between the policy and the inner controllers: a requested mode whose tied
+speeds are out of range is replaced by an executable engine-off mode, and an
+engine start that can only be cranked through the wheels (an under-actuated
+target state with the engine unfuelled) is deferred, at most
+``start_deferral_s``, while the current engine-off mode can meet a driver
+demand above ``start_deferral_demand_nm`` (:mod:`hevpg_modes.capability`).
+An unfuelled engine never turns backwards (an impulse stops it at zero).
 
 Inner controllers
 -----------------
