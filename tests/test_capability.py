@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
-import pandas as pd
 import pytest
+from scenarios import mode_switch_case
 
 from hevpg_modes.capability import capability_tables
 from hevpg_modes.components.params import load_powertrain
-from hevpg_modes.cycles import DriveCycle
 from hevpg_modes.policy import TimeTablePolicy
 from hevpg_modes.simulate import SimConfig, simulate
 from hevpg_modes.topology import load_topology
@@ -64,26 +63,11 @@ def test_bad_speed_range_is_rejected(pt):
         capability_tables(load_topology("2PG-2"), pt, 0.0)
 
 
-def _start_under_load_case():
-    """2PG-2 accelerating in 1EV (CL3) to 75 km/h, asked at 12 s, still under load, for the parallel-EVT
-    mode with the engine on (a start that cranks through MG2 with the reaction on the wheels), then
-    cruising from 20 s."""
-    t = np.arange(0.0, 41.0)
-    v = np.minimum(t, 20.0) / 20.0 * 75.0 / 3.6
-    frame = pd.DataFrame({
-        "time_s": t[:-1], "speed_m_s": v[:-1], "output_torque_demand_nm": 0.0,
-        "clutch_state": ["CL3" if x < 12 else "none" for x in t[:-1]],
-        "engine_on": [bool(x >= 12) for x in t[:-1]],
-        "engine_speed_rad_s": [0.0 if x < 12 else 300.0 for x in t[:-1]],
-        "engine_torque_nm": [0.0 if x < 12 else 60.0 for x in t[:-1]],
-        "mg1_torque_nm": 0.0, "mg2_torque_nm": 0.0,
-    })
-    return DriveCycle("1ev-then-start", t, v), frame
-
-
 def test_engine_start_under_load_is_deferred_to_low_demand(pt):
     topo = load_topology("2PG-2")
-    cycle, frame = _start_under_load_case()
+    # 1EV (CL3) launch to 75 km/h in 20 s, asked at 12 s, still under load, for the parallel-EVT mode
+    # with the engine on (a start cranked through MG2 with the reaction on the wheels), cruise from 20 s
+    cycle, frame = mode_switch_case("1ev-then-start", 75.0, 20.0, 40.0, "CL3", "none", 12.0, 300.0, 60.0)
     runs = {d: simulate(topo, cycle, TimeTablePolicy(frame, topo), pt, SimConfig(dt_s=0.02, start_deferral_s=d))
             for d in (8.0, 0.0)}
     deferred, immediate = runs[8.0], runs[0.0]

@@ -2,12 +2,10 @@
 
 from __future__ import annotations
 
-import numpy as np
-import pandas as pd
 import pytest
+from scenarios import mode_switch_case
 
 from hevpg_modes.components.params import load_powertrain
-from hevpg_modes.cycles import DriveCycle
 from hevpg_modes.policy import TimeTablePolicy
 from hevpg_modes.shifting import ShiftStep, actuation_deficit, plan_shift
 from hevpg_modes.simulate import Gearbox, SimConfig, simulate
@@ -66,17 +64,7 @@ def test_forward_shift_2ev_to_series_completes_only_with_planning():
     leaves the neutral state, where it does not (measured: aborted, speed lost)."""
     topo = load_topology("2PG-1")
     pt = load_powertrain()
-    t = np.arange(0.0, 31.0)
-    v = np.minimum(t, 10.0) / 10.0 * 60.0 / 3.6
-    cycle = DriveCycle("2ev-then-series", t, v)
-    frame = pd.DataFrame({
-        "time_s": t[:-1], "speed_m_s": v[:-1], "output_torque_demand_nm": 0.0,
-        "clutch_state": ["CL1+CL2" if x < 15 else "CL3" for x in t[:-1]],
-        "engine_on": [bool(x >= 15) for x in t[:-1]],
-        "engine_speed_rad_s": [0.0 if x < 15 else 250.0 for x in t[:-1]],
-        "engine_torque_nm": [0.0 if x < 15 else 60.0 for x in t[:-1]],
-        "mg1_torque_nm": 0.0, "mg2_torque_nm": 0.0,
-    })
+    cycle, frame = mode_switch_case("2ev-then-series", 60.0, 10.0, 30.0, "CL1+CL2", "CL3", 15.0, 250.0, 60.0)
     runs = {plan: simulate(topo, cycle, TimeTablePolicy(frame, topo), pt, SimConfig(dt_s=0.02, shift_planning=plan))
             for plan in (True, False)}
     planned, simple = runs[True], runs[False]
