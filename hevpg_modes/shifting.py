@@ -31,10 +31,12 @@ from __future__ import annotations
 
 import heapq
 from dataclasses import dataclass
-from itertools import combinations
+from itertools import combinations, permutations
 from typing import Callable
 
-__all__ = ["ShiftStep", "actuation_deficit", "plan_shift"]
+import numpy as np
+
+__all__ = ["ShiftStep", "actuation_deficit", "plan_shift", "shift_alternatives", "simple_shift"]
 
 OUT, ENG, MG1, MG2 = 0, 1, 2, 3
 
@@ -58,7 +60,12 @@ class ShiftStep:
 
 
 def actuation_deficit(state, engine_running: bool) -> int:
-    """Free speeds of ``state`` that no actuator can move: ``max(0, n_free - n_actuators)``.
+    """Free speeds of ``state`` that its actuators cannot move independently.
+
+    ``n_free - rank(K[actuators])``, the actuators being the unlocked MGs (an MG
+    idling on a free node still moves its own direction) and the engine when
+    it runs and takes part in the state. A rank, not a count: two MGs whose
+    speeds are tied to each other (MGs in series) move one direction.
 
     Parameters
     ----------
@@ -66,10 +73,29 @@ def actuation_deficit(state, engine_running: bool) -> int:
     engine_running : bool
         The engine is fuelled and can be used as an actuator.
     """
-    n_act = sum(1 for i in (MG1, MG2) if not state.locked[i])
+    acts = [i for i in (MG1, MG2) if not state.locked[i]]
     if engine_running and not state.locked[ENG] and state.active[ENG]:
-        n_act += 1
-    return max(0, state.n_free - n_act)
+        acts.append(ENG)
+    if not acts:
+        return state.n_free
+    rows = np.asarray(state.K)[acts]
+    rank = int(np.linalg.matrix_rank(rows, tol=1e-9 * max(1.0, float(np.abs(rows).max()))))
+    return max(0, state.n_free - rank)
+
+
+def simple_shift(old, new) -> list[ShiftStep]:
+    """The simplest order: open every clutch ``new`` lacks, then synchronise and close the ones it adds.
+
+    ``old`` and ``new`` are clutch tuples or GearStates (their ``clutches``).
+    """
+    old = set(getattr(old, "clutches", old))
+    new = set(getattr(new, "clutches", new))
+    steps = []
+    if old - new:
+        steps.append(ShiftStep("release", tuple(sorted(old - new))))
+    if new - old:
+        steps.append(ShiftStep("engage", tuple(sorted(new - old))))
+    return steps
 
 
 def plan_shift(state_of: Callable, old: tuple, new: tuple, engine_running: bool,
@@ -115,11 +141,7 @@ def plan_shift(state_of: Callable, old: tuple, new: tuple, engine_running: bool,
         st = ok(clutches)
         return st is not None and actuation_deficit(st, engine_running) == 0
 
-    simple = []
-    if start - goal:
-        simple.append(ShiftStep("release", tuple(sorted(start - goal))))
-    if goal - start:
-        simple.append(ShiftStep("engage", tuple(sorted(goal - start))))
+    simple = simple_shift(old, new)
     # The simplest order is kept unless it synchronises in an under-actuated state and another
     # order synchronises only in fully actuated ones (counting actuators is a necessary condition,
     # not a sufficient one: a decoupled output, for example, needs no actuator while synchronising).
@@ -155,3 +177,32 @@ def plan_shift(state_of: Callable, old: tuple, new: tuple, engine_running: bool,
                 heapq.heappush(heap, (new_cost, counter, nxt, path + ((kind, tuple(sub)),)))
                 counter += 1
     return simple
+
+
+def shift_alternatives(state_of: Callable, old: tuple, new: tuple, engine_running: bool,
+                       allowed: Callable | None = None) -> list[list[ShiftStep]]:
+    """Orders to try, in turn, for a shift that keeps being abandoned.
+
+    First :func:`plan_shift`'s order, then the simplest order, then -- when
+    several clutches are to be closed -- the releases followed by the
+    engagements one clutch at a time, in every order (at most 6 for three
+    clutches). A supervisor that sees a shift's synchronisation abandoned
+    tries the next order the next time it asks for the same shift (measured
+    on 3PG-2, CL2 -> CL2+CL3+CL4: synchronising both clutches at once, or CL3
+    first, is abandoned again and again; CL4 first completes).
+
+    Returns
+    -------
+    list of list of ShiftStep
+        Distinct orders, the first being ``plan_shift(...)``.
+    """
+    orders = [plan_shift(state_of, old, new, engine_running, allowed), simple_shift(old, new)]
+    release, engage = sorted(set(old) - set(new)), sorted(set(new) - set(old))
+    if len(engage) > 1:
+        head = [ShiftStep("release", tuple(release))] if release else []
+        orders += [head + [ShiftStep("engage", (c,)) for c in perm] for perm in permutations(engage)]
+    distinct = []
+    for order in orders:
+        if order not in distinct:
+            distinct.append(order)
+    return distinct

@@ -106,7 +106,7 @@ from .dynamics import kinematics, node_inertias
 from .errors import HevpgError
 from .policy import Policy, SetPoint
 from .capability import capability_tables
-from .shifting import ShiftStep, actuation_deficit, plan_shift
+from .shifting import actuation_deficit, plan_shift, shift_alternatives, simple_shift
 from .topology import COMPONENTS, GROUND, Topology
 
 __all__ = [
@@ -822,6 +822,8 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
     policy.reset()
     t_e_cmd = 0.0
     plan: list = []
+    shift_key: tuple = ((), ())
+    shift_tries: dict[tuple, int] = {}
     aborts: dict[str, int] = {}
     blocked_until: dict[str, float] = {}
 
@@ -831,7 +833,7 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
             "engine_speed_rad_s", "engine_torque_nm", "mg1_speed_rad_s", "mg1_torque_nm", "mg2_speed_rad_s",
             "mg2_torque_nm", "output_speed_rad_s", "state_code", "request_code", "synchronising",
             "w_out_end", "w_e_end", "w_1_end", "w_2_end", "ext_torque_nm", "hold_loss_j", "engine_hold_loss_j",
-            "soc_seen"]
+            "engine_stop_torque_nm", "soc_seen"]
     rec = {c: np.zeros(n_steps) for c in cols}
     R_ = {c: rec[c] for c in cols}
     state_codes: dict[str, int] = {}
@@ -917,23 +919,42 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
         tab = caps.get((st.clutches, on))
         return tab.max_output_torque(w_out) if tab is not None else -math.inf
 
-    deferral = {"t0": None}
+    deferral = {"t0": None, "last": -1e9}
+
+    def shift_states(target: GearState, w_out: float) -> list:
+        """The states a shift from the current state to ``target`` (engine not running) stays in:
+        those it synchronises in, and the target."""
+        steps = plan_shift(gb.state, state.clutches, target.clutches, False, lambda x: speeds_ok(x, w_out)) \
+            if cfg.shift_planning else simple_shift(state, target)
+        clutches, visited = set(state.clutches), []
+        for step in steps:
+            if step.kind == "engage":
+                visited.append(gb.state(tuple(sorted(clutches))))
+                clutches |= set(step.clutches)
+            else:
+                clutches -= set(step.clutches)
+        return visited + [target]
 
     def defer_start(req: int, t: float, w_out: float, w_e: float, demand_nm: float) -> int:
         """Engine-start deferral: a start that must be cranked in an under-actuated state (its crank
         torque comes out of the wheel torque) waits, in the current engine-off mode, for a moment of
-        low demand -- as long as that mode can give the driver's torque, at most start_deferral_s."""
+        low demand -- as long as that mode can give the driver's torque, at most start_deferral_s in
+        all (a start withdrawn and asked again within that time does not get a new allowance)."""
         st, on = modes[req]
-        running = w_min_on <= w_e <= w_max_e
+        if w_min_on <= w_e <= w_max_e or t - deferral["last"] > cfg.start_deferral_s:
+            deferral["t0"] = None  # the engine runs, or no start has been deferred for a while
         cur = mode_of.get((state.clutches, False))
-        if (not on or running or st is state or syncing or cur is None
-                or actuation_deficit(st, engine_running=False) == 0):
-            deferral["t0"] = None
+        if not on or st is state or syncing or cur is None or modes[mode_idx][1]:
+            # nothing to start, a shift under way, or a start (crank) already begun
+            return req
+        # the crank runs from the request on, through every state the shift visits
+        if not any(actuation_deficit(x, engine_running=False) for x in shift_states(st, w_out)):
             return req
         if deferral["t0"] is None:
             deferral["t0"] = t
         if (t - deferral["t0"] < cfg.start_deferral_s and demand_nm > cfg.start_deferral_demand_nm
                 and cap_of(cur, w_out) >= demand_nm and feasible(cur, w_out)):
+            deferral["last"] = t
             return cur
         return req
 
@@ -978,14 +999,15 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
                 syncing, plan = (), []
             last_request_t = t
             target = req_state
+            shift_key = (state.clutches, target.clutches)
             if cfg.shift_planning:
                 running = modes[req][1] and w_min_on <= w_e <= w_max_e and not state.locked[ENG]
-                plan = plan_shift(gb.state, state.clutches, target.clutches, running,
-                                  lambda st: speeds_ok(st, w_out))
+                orders = shift_alternatives(gb.state, state.clutches, target.clutches, running,
+                                            lambda st: speeds_ok(st, w_out))
+                # a shift abandoned before is tried in its next order (a TCU's adaptation)
+                plan = list(orders[shift_tries.get(shift_key, 0) % len(orders)])
             else:
-                plan = [ShiftStep(kind, cl) for kind, cl in (
-                    ("release", tuple(c for c in state.clutches if c not in target.clutches)),
-                    ("engage", tuple(c for c in target.clutches if c not in state.clutches))) if cl]
+                plan = simple_shift(state, target)
             syncing = advance(plan, t)
         if req_state is target:
             mode_idx = req
@@ -1012,6 +1034,7 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
             elif t - sync_t0 >= cfg.sync_max_s:
                 _log_event(events, t, "abort", state, state, "+".join(syncing), sync_t0)
                 note_abort(target, t)
+                shift_tries[shift_key] = shift_tries.get(shift_key, 0) + 1
                 syncing, plan = (), []
                 target = state
             prev_slips = slips if syncing else None
@@ -1159,24 +1182,33 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
         shortfall = max(t_dem - delivered - brake, 0.0) if not stopped else 0.0
         # ---- integrate
         xi_new = xi + dt * (state.Phi @ Tvec)
+        # end-of-step speeds of the smooth dynamics: the actuators' work over the step is counted at
+        # these; the impulses below act at the end of the step and their energy is booked separately
+        w_new = state.K @ xi_new
         hold = 0.0
-        w_out_new = float(state.K[OUT] @ xi_new)
+        engine_hold = 0.0
+        engine_stop_torque = 0.0
+        w_out_new = float(w_new[OUT])
         if w_out_new < 0.0 or (stopped and w_out_new > 0.0):
             # the brakes hold the vehicle at rest: an impulse on the output node
             ke0 = state.kinetic_energy_j(xi_new)
             lam = -w_out_new / state.A_star[OUT, OUT]
             xi_new = xi_new + lam * state.Phi[:, OUT]
             hold = ke0 - state.kinetic_energy_j(xi_new)
-        engine_hold = 0.0
         w_e_new = float(state.K[ENG] @ xi_new)
         if w_e_new < 0.0 and not state.locked[ENG] and state.A_star[ENG, ENG] > 1e-12:
-            # an engine does not turn backwards: its friction and compression (or a one-way clutch)
-            # stop it at zero -- an impulse on the engine node, its energy dissipated
+            # an engine does not turn backwards (a one-way clutch, as in several dedicated hybrid
+            # transmissions; also its friction and compression): an impulse on the engine node stops
+            # it at zero -- jointly with the output hold when the car is held too
             ke0 = state.kinetic_energy_j(xi_new)
-            lam = -w_e_new / state.A_star[ENG, ENG]
-            xi_new = xi_new + lam * state.Phi[:, ENG]
+            held = [ENG] + ([OUT] if hold > 0.0 or (stopped and w_out_new > 0.0) else [])
+            A = state.A_star[np.ix_(held, held)]
+            # (least squares: with the engine tied to the output the two conditions are one)
+            lam = np.linalg.lstsq(A, -(state.K[held] @ xi_new), rcond=1e-10)[0] if len(held) > 1 else \
+                np.array([-w_e_new / state.A_star[ENG, ENG]])
+            xi_new = xi_new + state.Phi[:, held] @ lam
             engine_hold = ke0 - state.kinetic_energy_j(xi_new)
-        w_new = state.K @ xi_new
+            engine_stop_torque = abs(float(lam[0])) / dt
         # ---- controller states
         if control_engine and not saturated:
             eng_int += dt * e_w
@@ -1214,6 +1246,7 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
         R_["ext_torque_nm"][k] = T[OUT]
         R_["hold_loss_j"][k] = hold
         R_["engine_hold_loss_j"][k] = engine_hold
+        R_["engine_stop_torque_nm"][k] = engine_stop_torque
         R_["soc_seen"][k] = soc_seen
         xi = xi_new
         if not np.all(np.isfinite(xi)) or abs(float(xi @ xi)) > 1e12:
@@ -1431,6 +1464,8 @@ def _finish(topology, cycle, policy, pt, cfg, gb, rec, batt_power, soc_trace, so
         "engine_starts": int(np.count_nonzero(frame["engine_on"].to_numpy()[1:] & ~frame["engine_on"].to_numpy()[:-1])),
         "max_clutch_speed_jump_rad_s": float(ev["max_component_speed_jump_rad_s"].max()) if len(ev) else 0.0,
         "max_vehicle_speed_jump_kmh": float(ev["vehicle_speed_jump_kmh"].max()) if len(ev) else 0.0,
+        "engine_stop_j": engine_hold,
+        "engine_stop_max_torque_nm": float(rec["engine_stop_torque_nm"].max()),
         "wheel_energy_demanded_kj": float(pos.sum() * dt / 1e3),
         "wheel_energy_missed_kj": float(missed.sum() * dt / 1e3),
         "energy_balance_closure": energy["closure"],

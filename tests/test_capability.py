@@ -63,22 +63,34 @@ def test_bad_speed_range_is_rejected(pt):
         capability_tables(load_topology("2PG-2"), pt, 0.0)
 
 
+def _first_fuelled_s(result) -> float:
+    return float(result.frame.loc[result.frame["engine_on"], "time_s"].min())
+
+
 def test_engine_start_under_load_is_deferred_to_low_demand(pt):
     topo = load_topology("2PG-2")
     # 1EV (CL3) launch to 75 km/h in 20 s, asked at 12 s, still under load, for the parallel-EVT mode
     # with the engine on (a start cranked through MG2 with the reaction on the wheels), cruise from 20 s
     cycle, frame = mode_switch_case("1ev-then-start", 75.0, 20.0, 40.0, "CL3", "none", 12.0, 300.0, 60.0)
+    # a long allowance: what ends the deferral is the low demand of the cruise, not the time limit
     runs = {d: simulate(topo, cycle, TimeTablePolicy(frame, topo), pt, SimConfig(dt_s=0.02, start_deferral_s=d))
-            for d in (8.0, 0.0)}
-    deferred, immediate = runs[8.0], runs[0.0]
-    first_on = lambda r: float(r.frame.loc[r.frame["engine_on"], "time_s"].min())
-    # the deferred start waits for the cruise and then happens; the immediate one starts under load
-    assert first_on(immediate) < 13.5
-    assert 19.0 <= first_on(deferred) <= 21.0 + 2.0
+            for d in (30.0, 0.0)}
+    deferred, immediate = runs[30.0], runs[0.0]
+    assert _first_fuelled_s(immediate) < 13.5
+    assert 20.0 <= _first_fuelled_s(deferred) <= 22.0
     assert deferred.frame["clutch_state"].iloc[-1] == "none" and bool(deferred.frame["engine_on"].iloc[-1])
-    # and costs the driver far less speed (measured: see docs/simulation.md §4)
+    # and costs the driver far less speed (measured 2.7 against 11.4 km/h, docs/simulation.md §4)
     assert deferred.summary["speed_max_error_kmh"] < 0.5 * immediate.summary["speed_max_error_kmh"]
     assert deferred.summary["speed_rms_kmh"] < immediate.summary["speed_rms_kmh"]
     for r in (deferred, immediate):
-        assert r.frame["engine_speed_rad_s"].min() >= -1e-9  # never turns backwards
-        assert abs(r.energy["closure"]) < 1e-6
+        assert abs(r.energy["closure"]) < 1e-9
+
+
+def test_engine_start_deferral_is_bounded_in_time(pt):
+    """Under sustained load (a 40 s climb to 100 km/h, the start asked at 10 s) the start waits
+    start_deferral_s = 8 s and is then made (fuelled after the ~1 s crank)."""
+    topo = load_topology("2PG-2")
+    cycle, frame = mode_switch_case("sustained-load", 100.0, 40.0, 45.0, "CL3", "none", 10.0, 300.0, 60.0)
+    res = simulate(topo, cycle, TimeTablePolicy(frame, topo), pt, SimConfig(dt_s=0.02, start_deferral_s=8.0))
+    assert 18.0 <= _first_fuelled_s(res) <= 19.5
+    assert bool(res.frame["engine_on"].iloc[-1])

@@ -7,8 +7,8 @@ from scenarios import mode_switch_case
 
 from hevpg_modes.components.params import load_powertrain
 from hevpg_modes.policy import TimeTablePolicy
-from hevpg_modes.shifting import ShiftStep, actuation_deficit, plan_shift
-from hevpg_modes.simulate import Gearbox, SimConfig, simulate
+from hevpg_modes.shifting import ShiftStep, actuation_deficit, plan_shift, shift_alternatives
+from hevpg_modes.simulate import Gearbox, SimConfig, run_simulation, simulate
 from hevpg_modes.topology import load_topology
 
 
@@ -75,3 +75,27 @@ def test_forward_shift_2ev_to_series_completes_only_with_planning():
     # the simple order is measurably worse on the same request
     assert simple.summary["aborted_synchronisations"] >= 1
     assert simple.summary["speed_rms_kmh"] > 3 * planned.summary["speed_rms_kmh"]
+
+
+def test_alternatives_for_a_shift_that_keeps_aborting():
+    """3PG-2, CL2 -> CL2+CL3+CL4 (two clutches to close from an under-actuated state): the planned
+    order first, then closing both at once, then one clutch at a time in both orders."""
+    gb = Gearbox(load_topology("3PG-2"))
+    orders = shift_alternatives(gb.state, ("CL2",), ("CL2", "CL3", "CL4"), engine_running=False)
+    assert orders[0] == plan_shift(gb.state, ("CL2",), ("CL2", "CL3", "CL4"), False)
+    assert [ShiftStep("engage", ("CL3", "CL4"))] in orders
+    assert [ShiftStep("engage", ("CL3",)), ShiftStep("engage", ("CL4",))] in orders
+    assert [ShiftStep("engage", ("CL4",)), ShiftStep("engage", ("CL3",))] in orders
+    assert len(orders) == len({tuple(o) for o in orders}) == 3
+    # a single clutch to close: nothing to permute
+    assert len(shift_alternatives(gb.state, ("CL2",), ("CL2", "CL4"), False)) == 1
+
+
+@pytest.mark.slow
+def test_3pg2_results_do_not_depend_on_the_step_size():
+    """With shift alternatives, 3PG-2's CL3+CL4 synchronisation completes at 10 ms and at 1 ms alike
+    (measured 0.164 / 0.167 km/h, 545.7 / 545.3 g; without them 0.16 / 0.26 km/h, 550.5 / 563.9 g)."""
+    runs = [run_simulation("3PG-2", "us06", "dp", "table", config=SimConfig(dt_s=dt))[0].summary
+            for dt in (0.01, 0.001)]
+    assert runs[0]["speed_rms_kmh"] == pytest.approx(runs[1]["speed_rms_kmh"], abs=0.02)
+    assert runs[0]["total_fuel_g"] == pytest.approx(runs[1]["total_fuel_g"], rel=0.005)

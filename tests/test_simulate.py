@@ -399,13 +399,14 @@ def dp_runs():
 def test_us06_hardest_preset_passes_every_check(dp_runs):
     """In the default run (the other presets are ``slow``): 2PG-2, whose engine starts are cranked
     through the wheels, under the DP's time-indexed table over the whole of US06 (measured: RMS 0.67
-    km/h, fuel -3.4% against the DP, closure ~1e-8)."""
+    km/h, fuel -3.4% against the DP, closure ~1e-16)."""
     res, dp = dp_runs("2PG-2")
     s = res.summary
     assert s["speed_rms_kmh"] < 1.0 and s["speed_rms_followable_kmh"] < 1.0
     assert abs(res.energy["closure"]) < 0.01
     assert (res.events["vehicle_speed_jump_kmh"] < 0.05).all()
-    assert res.frame["engine_speed_rad_s"].min() >= -1e-9
+    # the engine's one-way stop is a rare backstop, not a brake the controller leans on (measured 21 J)
+    assert s["engine_stop_j"] < 100.0
     assert s["total_fuel_g"] == pytest.approx(dp.totals["total_fuel_g"], rel=0.05)
 
 
@@ -427,7 +428,8 @@ def test_us06_energy_balance_and_continuity(preset, dp_runs):
     res, _ = dp_runs(preset)
     assert abs(res.energy["closure"]) < 0.01
     assert (res.events["vehicle_speed_jump_kmh"] < 0.05).all()
-    assert res.frame["engine_speed_rad_s"].min() >= -1e-9  # an engine never turns backwards
+    # the engine's one-way stop is a rare backstop (measured at most 21 J over US06)
+    assert res.summary["engine_stop_j"] < 100.0
 
 
 @pytest.mark.slow
