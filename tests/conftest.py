@@ -13,3 +13,14 @@ settings.register_profile("explore", deadline=None, print_blob=True)
 import os  # noqa: E402
 
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "deterministic"))
+
+
+import pytest  # noqa: E402
+
+from hevpg_modes.components.params import load_powertrain  # noqa: E402
+
+
+@pytest.fixture(scope="session")
+def powertrain():
+    """The bundled thesis vehicle (engine, MGs, battery, road load), loaded once."""
+    return load_powertrain()

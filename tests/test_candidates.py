@@ -43,11 +43,6 @@ TWO_PG = dict(name="test-2PG", gears=[dict(name="PG1", ring_to_sun=2.6), dict(na
 
 
 @pytest.fixture(scope="module")
-def powertrain():
-    return load_powertrain()
-
-
-@pytest.fixture(scope="module")
 def short_cycle():
     c = load_cycle("us06")
     return DriveCycle("us06-0-120", c.time_s[:121], c.speed_m_s[:121])

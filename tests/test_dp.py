@@ -11,7 +11,6 @@ import pytest
 from hevpg_modes.candidates import GRIDS
 from hevpg_modes.cli import main
 from hevpg_modes.components.battery import InternalResistanceBattery
-from hevpg_modes.components.params import load_powertrain
 from hevpg_modes.cycles import DriveCycle, load_cycle
 from hevpg_modes.dp import (
     CHARGE_DISCHARGE_FACTOR,
@@ -30,11 +29,6 @@ from test_candidates import ONE_PG_NO_BRAKE, PRIUS, TWO_PG
 
 #: Equivalence factor of the thesis's accounting [g/J].
 LAMBDA_G_PER_J = CHARGE_DISCHARGE_FACTOR / (EQUIVALENT_ENGINE_EFFICIENCY * FUEL_LHV_J_KG) * 1e3
-
-
-@pytest.fixture(scope="module")
-def powertrain():
-    return load_powertrain()
 
 
 @pytest.fixture(scope="module")

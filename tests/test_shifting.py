@@ -5,7 +5,6 @@ from __future__ import annotations
 import pytest
 from scenarios import mode_switch_case
 
-from hevpg_modes.components.params import load_powertrain
 from hevpg_modes.policy import TimeTablePolicy
 from hevpg_modes.shifting import ShiftStep, actuation_deficit, plan_shift, shift_alternatives
 from hevpg_modes.simulate import Gearbox, SimConfig, run_simulation, simulate
@@ -58,14 +57,13 @@ def test_rejected_intermediate_states_are_not_visited(gb_2pg1):
     assert plan == [ShiftStep("release", ("CL1", "CL2")), ShiftStep("engage", ("CL3",))]
 
 
-def test_forward_shift_2ev_to_series_completes_only_with_planning():
+def test_forward_shift_2ev_to_series_completes_only_with_planning(powertrain):
     """2PG-1 cruising in 2EV at 60 km/h, then the series mode: with shift planning the CL3
     synchronisation completes (in CL2) and the car keeps following; releasing both clutches first
     leaves the neutral state, where it does not (measured: aborted, speed lost)."""
     topo = load_topology("2PG-1")
-    pt = load_powertrain()
     cycle, frame = mode_switch_case("2ev-then-series", 60.0, 10.0, 30.0, "CL1+CL2", "CL3", 15.0, 250.0, 60.0)
-    runs = {plan: simulate(topo, cycle, TimeTablePolicy(frame, topo), pt, SimConfig(dt_s=0.02, shift_planning=plan))
+    runs = {plan: simulate(topo, cycle, TimeTablePolicy(frame, topo), powertrain, SimConfig(dt_s=0.02, shift_planning=plan))
             for plan in (True, False)}
     planned, simple = runs[True], runs[False]
     assert planned.summary["aborted_synchronisations"] == 0

@@ -18,7 +18,6 @@ from hypothesis import strategies as st
 
 from hevpg_modes.classify import all_states
 from hevpg_modes.cli import main
-from hevpg_modes.components.params import load_powertrain
 from hevpg_modes.cycles import DriveCycle, load_cycle
 from hevpg_modes.dynamics import state_dynamics
 from hevpg_modes.policy import (
@@ -65,11 +64,6 @@ THREE_GEAR = {
     "final_drive": 3.95,
 }
 LAYOUTS = {"test-2pg": TWO_GEAR, "test-3pg": THREE_GEAR}
-
-
-@pytest.fixture(scope="module")
-def powertrain():
-    return load_powertrain()
 
 
 @pytest.fixture(scope="module")
