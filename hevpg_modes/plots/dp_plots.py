@@ -11,15 +11,15 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
+from ._files import save_figure
+
 __all__ = ["plot_timeline", "plot_engine_points", "plot_fuel_bars", "plot_dp_result"]
 
 RPM = np.pi / 30.0
-_DPI = 110
 # One colour per mode type id (1..14), 0 = infeasible / none.
 _TYPE_COLOURS = {
     0: "#bbbbbb", 1: "#1f77b4", 2: "#ff7f0e", 3: "#2ca02c", 4: "#9467bd", 5: "#d62728", 6: "#8c564b",
@@ -27,13 +27,6 @@ _TYPE_COLOURS = {
     14: "#ff9896",
 }
 
-
-def _save(figure: Figure, path) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    FigureCanvasAgg(figure)
-    figure.savefig(path, dpi=_DPI)
-    return path
 
 
 def _mode_codes(frame) -> np.ndarray:
@@ -103,7 +96,7 @@ def plot_timeline(frames: dict, path, title: str | None = None) -> Path:
     ax_fuel.set_ylabel("engine fuel [g]")
     ax_fuel.set_xlabel("time [s]")
     figure.subplots_adjust(left=0.11, right=0.98, top=0.86, bottom=0.06)
-    return _save(figure, path)
+    return save_figure(figure, path)
 
 
 def plot_engine_points(frames: dict, engine, path, title: str | None = None, n_speed: int = 161,
@@ -143,7 +136,7 @@ def plot_engine_points(frames: dict, engine, path, title: str | None = None, n_s
     ax.set_title(title or "engine operating points chosen by the DP")
     ax.legend(fontsize=7, loc="lower right")
     figure.tight_layout()
-    return _save(figure, path)
+    return save_figure(figure, path)
 
 
 def plot_fuel_bars(result, path, title: str | None = None) -> Path:
@@ -174,7 +167,7 @@ def plot_fuel_bars(result, path, title: str | None = None) -> Path:
     ax.set_ylim(0.0, 1.25 * top)
     ax.legend(fontsize=8, loc="upper center", ncol=len(series))
     figure.tight_layout()
-    return _save(figure, path)
+    return save_figure(figure, path)
 
 
 def plot_dp_result(result, folder, powertrain) -> list[Path]:

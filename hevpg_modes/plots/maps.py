@@ -10,8 +10,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+
+from ._files import save_figure
 
 from ..components.engine import Engine
 from ..components.motor import MotorGenerator
@@ -20,15 +21,7 @@ from ..cycles import DriveCycle, load_cycle
 __all__ = ["plot_engine_map", "plot_motor_map", "plot_cycle", "write_component_plots"]
 
 RPM = np.pi / 30.0
-_DPI = 110
 
-
-def _save(figure: Figure, path) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    FigureCanvasAgg(figure)
-    figure.savefig(path, dpi=_DPI)
-    return path
 
 
 def plot_engine_map(engine: Engine, path, title: str | None = None, n_speed: int = 241, n_torque: int = 181) -> Path:
@@ -78,7 +71,7 @@ def plot_engine_map(engine: Engine, path, title: str | None = None, n_speed: int
     axes.set_title(title or f"{type(engine).__name__}: max power {power[j] / 1e3:.1f} kW")
     axes.legend(loc="lower right", fontsize=8)
     figure.tight_layout()
-    return _save(figure, path)
+    return save_figure(figure, path)
 
 
 def plot_motor_map(motor: MotorGenerator, path, title: str | None = None, n_speed: int = 201,
@@ -120,7 +113,7 @@ def plot_motor_map(motor: MotorGenerator, path, title: str | None = None, n_spee
     axes.set_title(title or f"{name}: {motor.max_power_w / 1e3:.0f} kW, ±{motor.max_torque_nm_abs:.0f} N·m")
     axes.legend(loc="lower left", fontsize=8)
     figure.tight_layout()
-    return _save(figure, path)
+    return save_figure(figure, path)
 
 
 def plot_cycle(cycle: DriveCycle, path, title: str | None = None) -> Path:
@@ -150,7 +143,7 @@ def plot_cycle(cycle: DriveCycle, path, title: str | None = None) -> Path:
     for axes in (speed_axes, accel_axes):
         axes.grid(alpha=0.3)
     figure.tight_layout()
-    return _save(figure, path)
+    return save_figure(figure, path)
 
 
 def write_component_plots(powertrain, folder, cycles=("us06",), include_thesis_quintic: bool = True) -> list[Path]:

@@ -9,21 +9,14 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+
+from ._files import save_figure
 
 __all__ = ["plot_speed_tracking", "plot_modes", "plot_machines", "plot_sim_result"]
 
 KMH = 3.6
-_DPI = 110
 
-
-def _save(figure: Figure, path) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    FigureCanvasAgg(figure)
-    figure.savefig(path, dpi=_DPI)
-    return path
 
 
 def _thin(frame, max_points: int = 6000):
@@ -52,7 +45,7 @@ def plot_speed_tracking(result, path, title: str | None = None) -> Path:
                  f"{s['speed_rms_kmh']:.2f} km/h, max {s['speed_max_error_kmh']:.2f} km/h; followable RMS "
                  f"{s['speed_rms_followable_kmh']:.2f} km/h", fontsize=10)
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_modes(result, path, title: str | None = None) -> Path:
@@ -80,7 +73,7 @@ def plot_modes(result, path, title: str | None = None) -> Path:
     fig.suptitle(title or f"{s['topology']} on {s['cycle']}: {s['clutch_events']} clutch events, "
                  f"{s['engine_starts']} engine starts, final SoC {s['soc_final']:.3f}", fontsize=10)
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_machines(result, path, title: str | None = None) -> Path:
@@ -102,7 +95,7 @@ def plot_machines(result, path, title: str | None = None) -> Path:
     s = result.summary
     fig.suptitle(title or f"{s['topology']} on {s['cycle']}: engine and MG operation", fontsize=10)
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_sim_result(result, folder, stem: str | None = None) -> list[Path]:

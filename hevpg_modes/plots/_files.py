@@ -1,0 +1,20 @@
+"""Writing a figure to a PNG file: one place for the canvas, the resolution and the folder."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+#: Resolution of every written plot [dots per inch].
+DPI = 110
+
+
+def save_figure(figure: Figure, path) -> Path:
+    """Render ``figure`` on the Agg canvas and write it to ``path`` (folders created); return the path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    FigureCanvasAgg(figure)
+    figure.savefig(path, dpi=DPI)
+    return path
