@@ -48,7 +48,8 @@ from typing import Sequence
 import numpy as np
 
 from .classify import ControlRelations, StateClass, classify_topology
-from .errors import HevpgError
+from .constants import ENG, MG1, MG2, OUT
+from .errors import GridError, HevpgError
 from .topology import COMPONENTS, Topology
 
 __all__ = [
@@ -67,7 +68,6 @@ __all__ = [
     "CANDIDATE_FIELDS",
 ]
 
-OUT, ENG, MG1, MG2 = range(4)
 _ACT = (ENG, MG1, MG2)
 #: Numerical slack on torque limits [N m]: grid points placed on a limit by
 #: one expression and checked by another must not be lost to rounding.
@@ -159,8 +159,6 @@ GRIDS: dict[str, ControlGrid] = {
 GRIDS["fine"] = GRIDS["default"].refined("fine")
 
 
-class GridError(HevpgError, ValueError):
-    """An unknown or invalid DP grid."""
 
 
 def resolve_grid(grid: str | ControlGrid) -> ControlGrid:

@@ -25,12 +25,12 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from .constants import THESIS_PRESETS
 from .data_files import data_path
 
 __all__ = ["THESIS_PRESETS", "thesis_table_3_3", "compare_topologies", "CompareResult", "format_table"]
 
 #: The five layouts of the thesis, in its order.
-THESIS_PRESETS = ("1PG-1", "2PG-1", "2PG-2", "3PG-1", "3PG-2")
 
 
 def thesis_table_3_3() -> dict[str, dict]:

@@ -51,7 +51,7 @@ from .candidates import (
     resolve_grid,
     step_demand,
 )
-from .errors import HevpgError, InfeasibleCycleError
+from .errors import DPOptionError, HevpgError, InfeasibleCycleError
 
 __all__ = [
     "run_dp",
@@ -123,8 +123,6 @@ FRAME_COLUMNS = (
 )
 
 
-class DPOptionError(HevpgError, ValueError):
-    """An invalid option of :func:`run_dp`."""
 
 
 # ------------------------------------------------------------------ accounting

@@ -53,7 +53,7 @@ from pathlib import Path
 from typing import Callable, Iterable, Iterator, Sequence
 
 from .classify import MODE_TYPE_NAMES, USEFUL
-from .errors import HevpgError
+from .errors import EnumerationError, HevpgError
 from .exact_kinematics import (
     KeyClass,
     classify_key,
@@ -66,8 +66,6 @@ from .exact_kinematics import (
 from .topology import Topology, make_topology
 
 
-class EnumerationError(HevpgError, ValueError):
-    """Invalid enumeration request (bad PG count, option, ratio, output file...)."""
 
 
 ROLES = ("S", "R", "C")

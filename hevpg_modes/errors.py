@@ -23,3 +23,23 @@ class ComponentError(HevpgError, ValueError):
 
 class InfeasibleCycleError(HevpgError, RuntimeError):
     """The powertrain cannot follow the drive cycle at all (no admissible control)."""
+
+
+class GridError(HevpgError, ValueError):
+    """An unknown or invalid DP grid."""
+
+
+class DPOptionError(HevpgError, ValueError):
+    """An invalid option of :func:`hevpg_modes.dp.run_dp`."""
+
+
+class EnumerationError(HevpgError, ValueError):
+    """Invalid enumeration request (bad PG count, option, ratio, output file...)."""
+
+
+class PolicyError(HevpgError, ValueError):
+    """A policy frame is invalid (missing column, unknown clutch state, empty)."""
+
+
+class SimulationError(HevpgError, RuntimeError):
+    """The forward simulation cannot run (bad settings, diverging state)."""

@@ -41,7 +41,7 @@ import pandas as pd
 
 from .classify import classify_topology
 from .dynamics import parse_state
-from .errors import HevpgError
+from .errors import HevpgError, PolicyError
 from .topology import Topology
 
 __all__ = [
@@ -73,8 +73,6 @@ OPTIONAL_COLUMNS = ("soc", "mg1_speed_rad_s", "mg2_speed_rad_s", "output_torque_
                     "shortfall_nm", "fuel_rate_g_s", "battery_power_w", "mode_type")
 
 
-class PolicyError(HevpgError, ValueError):
-    """A policy frame is invalid (missing column, unknown clutch state, empty)."""
 
 
 class SetPoint(NamedTuple):

@@ -36,9 +36,9 @@ from typing import Callable
 
 import numpy as np
 
-__all__ = ["ShiftStep", "actuation_deficit", "plan_shift", "shift_alternatives", "simple_shift"]
+from .constants import ENG, MG1, MG2, OUT
 
-OUT, ENG, MG1, MG2 = 0, 1, 2, 3
+__all__ = ["ShiftStep", "actuation_deficit", "plan_shift", "shift_alternatives", "simple_shift"]
 
 #: cost of one synchronisation and of opening clutches (shortest order first)
 SYNC_COST, RELEASE_COST = 1.0, 0.1

@@ -103,7 +103,8 @@ import sympy as sp
 
 from .classify import classify_state
 from .dynamics import kinematics, node_inertias
-from .errors import HevpgError
+from .constants import ENG, KMH, MG1, MG2, OUT, THESIS_PRESETS
+from .errors import HevpgError, SimulationError
 from .policy import Policy, SetPoint
 from .capability import capability_tables
 from .shifting import actuation_deficit, plan_shift, shift_alternatives, simple_shift
@@ -126,12 +127,8 @@ __all__ = [
     "DEFAULT_DP_SHIFT_COST_G",
 ]
 
-OUT, ENG, MG1, MG2 = 0, 1, 2, 3
-KMH = 3.6
 
 
-class SimulationError(HevpgError, RuntimeError):
-    """The forward simulation cannot run (bad settings, diverging state)."""
 
 
 @dataclass(frozen=True)
@@ -1494,7 +1491,6 @@ def _torque_vs_policy(frame: pd.DataFrame, policy: Policy) -> float:
 # ---------------------------------------------------------------------------
 
 #: The thesis's five presets, in the order of its tables.
-THESIS_PRESETS = ("1PG-1", "2PG-1", "2PG-2", "3PG-1", "3PG-2")
 #: Fixed cost per change of operating mode given to the DP whose result the
 #: simulation executes [g]: without it the optimum switches mode almost every
 #: second (tens of clutch shifts and engine starts over US06), which no clutch

@@ -32,15 +32,9 @@ from typing import Any, Mapping
 import sympy as sp
 import yaml
 
+from .constants import ACTUATORS, COMPONENTS, GROUND, NODE_ROLES
 from .errors import TopologyError
 
-#: The four components every topology places, in the order used by every
-#: matrix of the library (rows/columns of ``K`` and ``A*``).
-COMPONENTS: tuple[str, ...] = ("output", "engine", "mg1", "mg2")
-#: Actuators (components that produce torque).
-ACTUATORS: tuple[str, ...] = ("engine", "mg1", "mg2")
-GROUND = "ground"
-NODE_ROLES = ("S", "R", "C")
 
 #: Thesis inertias [kg m^2] (Table 3.1 / Appendix A).
 DEFAULT_INERTIAS_KG_M2 = {"engine": sp.Rational(1, 2), "mg1": sp.Rational(1, 5), "mg2": sp.Rational(1, 5)}

@@ -59,6 +59,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ..constants import RPM
 from ..errors import ComponentError
 from ._grid import bilinear, read_grid_csv
 
@@ -74,7 +75,6 @@ __all__ = [
     "export_engine_map",
 ]
 
-RPM = np.pi / 30.0  # rad/s per rpm
 
 #: Thesis max-torque polynomial (Appendix A), highest power first, ω in rad/s.
 THESIS_MAX_TORQUE_POLYNOMIAL: tuple[float, ...] = (

@@ -41,12 +41,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..constants import RPM
 from ..errors import ComponentError
 from ._grid import bilinear, read_grid_csv
 
 __all__ = ["MotorGenerator", "LossModelMotor", "MapMotor", "thesis_mg1", "thesis_mg2", "export_motor_map"]
 
-RPM = np.pi / 30.0  # rad/s per rpm
 
 # Limits are inclusive up to this absolute slack, so that a DP grid point
 # computed as max_torque_nm(ω) by another expression is not lost to rounding.

@@ -15,11 +15,11 @@ from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
+from ..constants import RPM
 from ._files import save_figure
 
 __all__ = ["plot_timeline", "plot_engine_points", "plot_fuel_bars", "plot_dp_result"]
 
-RPM = np.pi / 30.0
 # One colour per mode type id (1..14), 0 = infeasible / none.
 _TYPE_COLOURS = {
     0: "#bbbbbb", 1: "#1f77b4", 2: "#ff7f0e", 3: "#2ca02c", 4: "#9467bd", 5: "#d62728", 6: "#8c564b",

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
+from ..constants import RPM
 from ._files import save_figure
 
 from ..components.engine import Engine
@@ -20,7 +21,6 @@ from ..cycles import DriveCycle, load_cycle
 
 __all__ = ["plot_engine_map", "plot_motor_map", "plot_cycle", "write_component_plots"]
 
-RPM = np.pi / 30.0
 
 
 

@@ -11,11 +11,11 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
+from ..constants import KMH
 from ._files import save_figure
 
 __all__ = ["plot_speed_tracking", "plot_modes", "plot_machines", "plot_sim_result"]
 
-KMH = 3.6
 
 
 
