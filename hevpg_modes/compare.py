@@ -26,36 +26,12 @@ import numpy as np
 import pandas as pd
 
 from .constants import THESIS_PRESETS
+from .thesis_tables import thesis_table_3_3
 from .data_files import data_path
 
 __all__ = ["THESIS_PRESETS", "thesis_table_3_3", "compare_topologies", "CompareResult", "format_table"]
 
 #: The five layouts of the thesis, in its order.
-
-
-def thesis_table_3_3() -> dict[str, dict]:
-    """The thesis's Table 3.3 (US06), per topology.
-
-    Returns
-    -------
-    dict
-        ``name -> {"total_fuel_g", "engine_fuel_g", "equivalent_fuel_g",
-        "soc_final"}`` (SoC as a fraction).
-    """
-    path = data_path("thesis", "table_3_3_ems_results.csv")
-    table = pd.read_csv(path)
-    out: dict[str, dict] = {}
-    keys = {"total_fuel": "total_fuel_g", "engine_fuel": "engine_fuel_g",
-            "equivalent_fuel": "equivalent_fuel_g", "final_soc": "soc_final"}
-    for name in [c for c in table.columns if c not in ("quantity", "unit")]:
-        row = {}
-        for _, r in table.iterrows():
-            value = float(r[name])
-            if r["quantity"] == "final_soc" and str(r["unit"]).strip() == "percent":
-                value /= 100.0
-            row[keys.get(r["quantity"], r["quantity"])] = value
-        out[name] = row
-    return out
 
 
 def _topology_name(spec) -> str:

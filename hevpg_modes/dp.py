@@ -51,6 +51,15 @@ from .candidates import (
     resolve_grid,
     step_demand,
 )
+from .accounting import (
+    CHARGE_DISCHARGE_FACTOR,
+    EQUIVALENT_ENGINE_EFFICIENCY,
+    FUEL_DENSITY_G_L,
+    FUEL_LHV_J_KG,
+    battery_energy_j,
+    equivalence_g_per_j,
+    equivalent_fuel_g,
+)
 from .errors import DPOptionError, HevpgError, InfeasibleCycleError
 
 __all__ = [
@@ -72,14 +81,6 @@ __all__ = [
 
 #: Final-SoC treatments (``docs/dp.md``).
 SOC_FINAL_OPTIONS = ("sustain", "free", "thesis")
-#: Engine efficiency of the thesis's equivalent-fuel term (eq. 3.72).
-EQUIVALENT_ENGINE_EFFICIENCY = 0.35
-#: ``η_char / η_dischar`` of the thesis's equivalent-fuel term (eq. 3.72).
-CHARGE_DISCHARGE_FACTOR = 0.75
-#: Heating value of the thesis's equivalent-fuel term [J/kg].
-FUEL_LHV_J_KG = 42.0e6
-#: Gasoline density for L/100 km [g/L] (EN 228 allows 720-775 kg/m^3).
-FUEL_DENSITY_G_L = 745.0
 #: Weights (fuel, shift, SoC deviation) of the thesis's objective (eq. 3.70).
 THESIS_BETA = (0.5, 0.1, 0.4)
 #: The thesis divides the fuel rate by this in its objective (Appendix A).
@@ -123,50 +124,6 @@ FRAME_COLUMNS = (
 )
 
 
-
-
-# ------------------------------------------------------------------ accounting
-def battery_energy_j(soc_from: float, soc_to: float, battery) -> float:
-    """Stored energy released when the SoC falls from ``soc_from`` to ``soc_to`` [J].
-
-    Energy-counting batteries: ``ΔSoC * capacity_j``.  Internal-resistance
-    batteries: ``Q ∫ V_oc(s) ds`` (the open-circuit energy).
-    """
-    if hasattr(battery, "capacity_j"):
-        return float((soc_from - soc_to) * battery.capacity_j)
-    if hasattr(battery, "capacity_c") and hasattr(battery, "open_circuit_voltage"):
-        s = np.linspace(soc_to, soc_from, 65)
-        voc = battery.open_circuit_voltage(s)
-        return float(battery.capacity_c * np.trapezoid(voc, s))
-    raise DPOptionError(f"battery {type(battery).__name__} exposes neither capacity_j nor capacity_c")
-
-
-def equivalent_fuel_g(soc_initial: float, soc_final: float, battery) -> float:
-    """Fuel that stands for a net SoC change, the thesis's accounting [g].
-
-    ``m_eq = E_drop · 0.75 / (0.35 · 42 MJ/kg)``: the fuel an engine at 35%
-    efficiency would burn to put back the energy drawn from the battery, with
-    the thesis's charge/discharge factor 0.75 (eq. 3.72; a 10-point drop of
-    the 27 kWh pack gives 495.9 g, as in Table 3.3).  A net SoC *gain* is
-    credited at the same rate (negative result), so the accounting is linear.
-
-    Parameters
-    ----------
-    soc_initial, soc_final : float [-]
-    battery : Battery
-        Supplies the energy content (see :func:`battery_energy_j`).
-
-    Returns
-    -------
-    float [g]
-    """
-    energy = battery_energy_j(soc_initial, soc_final, battery)
-    return energy * CHARGE_DISCHARGE_FACTOR / (EQUIVALENT_ENGINE_EFFICIENCY * FUEL_LHV_J_KG) * 1e3
-
-
-def _equivalence_g_per_j(battery, soc: float) -> float:
-    """Marginal equivalent fuel of stored energy [g/J] (the free-SoC λ)."""
-    return CHARGE_DISCHARGE_FACTOR / (EQUIVALENT_ENGINE_EFFICIENCY * FUEL_LHV_J_KG) * 1e3
 
 
 # ------------------------------------------------------------------ caching
@@ -616,7 +573,7 @@ def _lagrangian(cost, dsoc, soc0, soc_final, soc_target, battery, exact):
         return np.concatenate([[soc0], soc0 + np.cumsum(d)])
 
     if soc_final == "free":
-        mu = _equivalence_g_per_j(battery, soc0) * battery_energy_j(1.0, 0.0, battery)
+        mu = equivalence_g_per_j(battery, soc0) * battery_energy_j(1.0, 0.0, battery)
         value, d = solve(mu)
         return {"mu": mu, "lower_bound": value if exact else None, "centre": centre_of(d)}
     if soc_final == "thesis":
@@ -1019,7 +976,7 @@ def rule_based(
     soc0 = float(powertrain.initial_soc)
     soc_low = soc0 - 0.01 if soc_low is None else soc_low
     soc_high = soc0 + 0.005 if soc_high is None else soc_high
-    lam = charge_weight * _equivalence_g_per_j(battery, soc0)
+    lam = charge_weight * equivalence_g_per_j(battery, soc0)
     dt = candidates.demand.dt_s
     n = candidates.n_steps
     soc = np.empty(n + 1)

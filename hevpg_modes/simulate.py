@@ -103,6 +103,8 @@ import sympy as sp
 
 from .classify import classify_state
 from .dynamics import kinematics, node_inertias
+from .accounting import equivalent_fuel_g
+from .thesis_tables import thesis_table_4_1
 from .constants import ENG, KMH, MG1, MG2, OUT, THESIS_PRESETS
 from .errors import HevpgError, SimulationError
 from .policy import Policy, SetPoint
@@ -719,7 +721,7 @@ def simulate(topology: Topology, cycle, policy: Policy, powertrain=None, config:
     Notes
     -----
     Fuel is accounted as ``hevpg dp`` does: engine fuel plus the equivalent
-    fuel of the net SoC change (:func:`hevpg_modes.dp.equivalent_fuel_g`).
+    fuel of the net SoC change (:func:`hevpg_modes.accounting.equivalent_fuel_g`).
     """
     from .components.params import load_powertrain
 
@@ -1339,12 +1341,6 @@ def _mg_electrical(mg, speed, torque):
 
 def _finish(topology, cycle, policy, pt, cfg, gb, rec, batt_power, soc_trace, soc_final, state, xi, events,
             state_codes, clutch_loss, wall0) -> SimResult:
-    try:
-        from .dp import equivalent_fuel_g
-    except ImportError:  # pragma: no cover - until the DP lands
-        def equivalent_fuel_g(soc0, soc1, battery):
-            return (soc0 - soc1) * battery.capacity_j / (0.35 * 42e6) * 0.75 * 1e3
-
     dt = cfg.dt_s
     labels = {v: k for k, v in state_codes.items()}
     frame = pd.DataFrame({
@@ -1561,16 +1557,6 @@ def run_simulation(topology, cycle="us06", policy="dp", supervisor: str = "table
         result.summary["fuel_vs_dp_percent"] = 100.0 * (
             result.summary["total_fuel_g"] / dp_result.totals["total_fuel_g"] - 1.0)
     return result, dp_result
-
-
-def thesis_table_4_1() -> pd.DataFrame:
-    """The thesis's Table 4.1 (software-in-the-loop results), one row per preset."""
-    from .data_files import data_path
-
-    raw = pd.read_csv(data_path("thesis", "table_4_1_sil_results.csv"))
-    table = raw.set_index("quantity").drop(columns=["unit"]).T
-    table.index.name = "topology"
-    return table.astype(float)
 
 
 def simulate_all(cycle="us06", topologies: Sequence[str] | None = None, supervisor: str = "table",

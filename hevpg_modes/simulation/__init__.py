@@ -1,0 +1,1 @@
+"""Forward closed-loop simulation (being assembled from ``hevpg_modes.simulate``)."""
