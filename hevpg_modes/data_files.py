@@ -1,7 +1,9 @@
 """Locate the data files shipped with the package (presets, cycles, components)."""
 
+
 from __future__ import annotations
 
+from functools import lru_cache
 from importlib import resources
 from pathlib import Path
 
@@ -28,3 +30,24 @@ def data_path(*parts: str) -> Path:
         # beside the package folder.
         root = Path(__file__).resolve().parent.parent / "data"
     return root.joinpath(*parts)
+
+
+@lru_cache(maxsize=1)
+def _bundled_vehicle_text() -> str:
+    return data_path("components", "thesis_vehicle.yaml").read_text(encoding="utf-8")
+
+
+def bundled_vehicle_defaults() -> dict:
+    """The bundled thesis vehicle file, parsed: the one source of every vehicle default.
+
+    Returns
+    -------
+    dict
+        A fresh copy of ``data/components/thesis_vehicle.yaml`` as read by
+        PyYAML (sections ``vehicle``, ``engine``, ``mg1``, ``mg2``, ``battery``,
+        ...; units in the key names).  Callers that need exact values convert
+        with ``sympy.Rational(str(value))``.
+    """
+    import yaml
+
+    return yaml.safe_load(_bundled_vehicle_text())
