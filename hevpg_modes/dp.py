@@ -35,22 +35,11 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Any
+from functools import cache
 
 import numpy as np
 import pandas as pd
 
-from .candidates import (
-    CANDIDATE_FIELDS,
-    CandidateSet,
-    ControlGrid,
-    GRIDS,
-    OperatingMode,
-    generate_candidates,
-    operating_modes,
-    resolve_grid,
-    step_demand,
-)
 from .accounting import (
     CHARGE_DISCHARGE_FACTOR,
     EQUIVALENT_ENGINE_EFFICIENCY,
@@ -60,7 +49,17 @@ from .accounting import (
     equivalence_g_per_j,
     equivalent_fuel_g,
 )
-from .errors import DPOptionError, HevpgError, InfeasibleCycleError
+from .candidates import (
+    CANDIDATE_FIELDS,
+    CandidateSet,
+    ControlGrid,
+    OperatingMode,
+    generate_candidates,
+    operating_modes,
+    resolve_grid,
+    step_demand,
+)
+from .errors import DPOptionError, InfeasibleCycleError
 
 __all__ = [
     "run_dp",
@@ -127,19 +126,29 @@ FRAME_COLUMNS = (
 
 
 # ------------------------------------------------------------------ caching
-_MODE_CACHE: dict[str, list] = {}
-
-
 def modes_for(topology) -> list[OperatingMode]:
-    """Operating modes of a topology (classification cached per topology text)."""
+    """Operating modes of a topology, classified once per topology.
+
+    Parameters
+    ----------
+    topology : Topology or str
+        The topology, or a preset name / file path for :func:`load_topology`.
+
+    Returns
+    -------
+    list of OperatingMode
+        The cached list (shared between calls: do not modify it).
+    """
     from .topology import Topology, load_topology
 
     if not isinstance(topology, Topology):
         topology = load_topology(topology)
-    key = topology.to_yaml()
-    if key not in _MODE_CACHE:
-        _MODE_CACHE[key] = operating_modes(topology)
-    return _MODE_CACHE[key]
+    return _cached_modes(topology)
+
+
+@cache
+def _cached_modes(topology) -> list[OperatingMode]:
+    return operating_modes(topology)
 
 
 # ------------------------------------------------------------------ result

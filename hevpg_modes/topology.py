@@ -24,16 +24,72 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from types import MappingProxyType
-from typing import Any, Mapping
+from typing import Any
 
 import sympy as sp
 import yaml
 
 from .constants import ACTUATORS, COMPONENTS, GROUND, NODE_ROLES
 from .errors import TopologyError
+
+__all__ = [
+    # Re-exported for modules that still import them from here; constants.py owns them.
+    "ACTUATORS",
+    "COMPONENTS",
+    "GROUND",
+    "DEFAULT_INERTIAS_KG_M2",
+    "FrozenMapping",
+    "Gear",
+    "Topology",
+    "default_inertias",
+    "load_topology",
+    "make_topology",
+    "preset_names",
+    "to_rational",
+]
+
+
+class FrozenMapping(Mapping):
+    """A read-only, hashable and picklable mapping that keeps insertion order.
+
+    :class:`Topology` holds its name -> value tables in this form so that a
+    topology can be a cache key (``functools.lru_cache``) and cross process
+    boundaries (``pickle``), which ``types.MappingProxyType`` cannot.
+
+    Parameters
+    ----------
+    items : mapping or iterable of (key, value), optional
+        The entries, in iteration order; keys and values must be hashable.
+    """
+
+    __slots__ = ("_items", "_index")
+
+    def __init__(self, items: Mapping | tuple = ()) -> None:
+        pairs = tuple(items.items()) if isinstance(items, Mapping) else tuple((k, v) for k, v in items)
+        self._items = pairs
+        self._index = dict(pairs)
+
+    def __getitem__(self, key):
+        return self._index[key]
+
+    def __iter__(self) -> Iterator:
+        return iter(self._index)
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+    def __hash__(self) -> int:
+        # Order-free, like the dict equality inherited from Mapping.
+        return hash(frozenset(self._items))
+
+    def __reduce__(self):
+        return (FrozenMapping, (self._items,))
+
+    def __repr__(self) -> str:
+        return f"FrozenMapping({self._index!r})"
 
 
 #: Thesis inertias [kg m^2] (Table 3.1 / Appendix A).
@@ -117,7 +173,14 @@ class Topology:
     links: tuple[tuple[str, str], ...]
     clutches: Mapping[str, tuple[str, str]]
     final_drive: sp.Rational = sp.Rational(395, 100)
-    inertias_kg_m2: Mapping[str, sp.Rational] = field(default_factory=dict)
+    inertias_kg_m2: Mapping[str, sp.Rational] = field(default_factory=FrozenMapping)
+
+    def __post_init__(self) -> None:
+        # Hashing and pickling need every table frozen, whoever built the object.
+        for name in ("components", "clutches", "inertias_kg_m2"):
+            value = getattr(self, name)
+            if not isinstance(value, FrozenMapping):
+                object.__setattr__(self, name, FrozenMapping(value))
 
     @property
     def nodes(self) -> tuple[str, ...]:
@@ -163,7 +226,7 @@ class Topology:
         """YAML text of :meth:`to_dict`, loadable by :func:`load_topology`."""
         return yaml.safe_dump(self.to_dict(), sort_keys=False)
 
-    def with_clutches(self, clutches: Mapping[str, tuple[str, str]], name: str | None = None) -> "Topology":
+    def with_clutches(self, clutches: Mapping[str, tuple[str, str]], name: str | None = None) -> Topology:
         """Return a copy with another clutch set (validated)."""
         data = self.to_dict()
         data["clutches"] = {k: list(v) for k, v in clutches.items()}
@@ -349,11 +412,11 @@ def make_topology(data: Mapping[str, Any], inertias_kg_m2: Mapping[str, Any] | N
         name=name,
         gears=tuple(gears),
         shafts=tuple(shafts),
-        components=MappingProxyType(components),
+        components=FrozenMapping(components),
         links=tuple(links),
-        clutches=MappingProxyType(clutches),
+        clutches=FrozenMapping(clutches),
         final_drive=final_drive,
-        inertias_kg_m2=MappingProxyType(inertias),
+        inertias_kg_m2=FrozenMapping(inertias),
     )
 
 

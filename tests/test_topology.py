@@ -145,3 +145,38 @@ def test_unknown_preset_lists_presets():
 
 def test_presets_are_listed():
     assert "1PG-1" in preset_names()
+
+
+def test_topology_is_hashable_and_picklable():
+    import functools
+    import pickle
+
+    for name in preset_names():
+        first, second = load_topology(name), load_topology(name)
+        assert first == second and hash(first) == hash(second)
+        back = pickle.loads(pickle.dumps(first))
+        assert back == first and hash(back) == hash(first)
+        assert list(back.components) == list(first.components)
+        assert dict(back.clutches) == dict(first.clutches)
+
+    calls = []
+
+    @functools.cache
+    def cached(topology):
+        calls.append(topology.name)
+        return topology.name
+
+    cached(load_topology("2PG-1"))
+    cached(load_topology("2PG-1"))
+    assert calls == ["2PG-1"]
+
+
+def test_topology_tables_read_like_mappings():
+    t = make_topology(TWO_PG)
+    assert t.components["engine"] == "PG1.C"
+    assert list(t.components) == ["output", "engine", "mg1", "mg2"]
+    assert dict(t.clutches) == {"CL1": ("PG2.R", "ground"), "CL2": ("PG2.C", "OUT")}
+    assert t.clutch_names == ("CL1", "CL2")
+    assert set(t.inertias_kg_m2) == {"engine", "mg1", "mg2", "output"}
+    with pytest.raises(TypeError):
+        t.components["engine"] = "PG1.S"  # type: ignore[index]
