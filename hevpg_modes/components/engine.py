@@ -115,8 +115,9 @@ def thesis_max_torque_nm(speed_rad_s, polynomial=THESIS_MAX_TORQUE_POLYNOMIAL,
     speed = np.asarray(speed_rad_s, dtype=float)
     torque = np.minimum(np.polyval(np.asarray(polynomial, dtype=float), speed), torque_cap_nm)
     if max_power_w is not None:
-        with np.errstate(divide="ignore"):
-            torque = np.minimum(torque, np.where(speed > 0, max_power_w / np.where(speed > 0, speed, 1.0), np.inf))
+        # Divide only where the speed is positive: at rest the hyperbola is no limit.
+        power_limited = np.divide(max_power_w, speed, out=np.full_like(speed, np.inf), where=speed > 0)
+        torque = np.minimum(torque, power_limited)
     return torque
 
 
@@ -197,8 +198,7 @@ class Engine(ABC):
         speed, torque = np.broadcast_arrays(np.asarray(speed_rad_s, dtype=float),
                                             np.asarray(torque_nm, dtype=float))
         fuel_power = self.fuel_power_w(speed, torque)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            eta = np.where(fuel_power > 0, speed * torque / fuel_power, 0.0)
+        eta = np.divide(speed * torque, fuel_power, out=np.zeros_like(fuel_power), where=fuel_power > 0)
         return np.where(np.isnan(fuel_power), np.nan, eta)
 
     def bsfc_g_kwh(self, speed_rad_s, torque_nm):

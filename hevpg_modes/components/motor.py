@@ -102,9 +102,9 @@ class MotorGenerator(ABC):
         """
         speed = np.asarray(speed_rad_s, dtype=float)
         magnitude = np.abs(speed)
-        with np.errstate(divide="ignore"):
-            power_limited = np.where(magnitude > 0, self.max_power_w / np.where(magnitude > 0, magnitude, 1.0),
-                                     np.inf)
+        # Divide only where the machine turns: at rest the power limit allows any torque.
+        power_limited = np.divide(self.max_power_w, magnitude, out=np.full_like(magnitude, np.inf),
+                                  where=magnitude > 0)
         torque = np.minimum(self.max_torque_nm_abs, power_limited)
         inside = (speed >= self.min_speed_rad_s) & (speed <= self.max_speed_rad_s)
         return np.where(inside, torque, np.nan)
@@ -168,9 +168,9 @@ class MotorGenerator(ABC):
                                             np.asarray(torque_nm, dtype=float))
         mechanical = speed * torque
         electrical = self.electrical_power_w(speed, torque)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            eta = np.where(mechanical > 0, mechanical / electrical,
-                           np.where(mechanical < 0, electrical / mechanical, 0.0))
+        eta = np.zeros_like(mechanical)
+        np.divide(mechanical, electrical, out=eta, where=mechanical > 0)
+        np.divide(electrical, mechanical, out=eta, where=mechanical < 0)
         eta = np.clip(eta, 0.0, 1.0)
         return np.where(np.isnan(electrical), np.nan, eta)
 
