@@ -26,6 +26,7 @@ import json
 import math
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -40,7 +41,7 @@ __all__ = [
     "ACTUATORS",
     "COMPONENTS",
     "GROUND",
-    "DEFAULT_INERTIAS_KG_M2",
+    "default_final_drive",
     "FrozenMapping",
     "Gear",
     "Topology",
@@ -92,15 +93,22 @@ class FrozenMapping(Mapping):
         return f"FrozenMapping({self._index!r})"
 
 
-#: Thesis inertias [kg m^2] (Table 3.1 / Appendix A).
-DEFAULT_INERTIAS_KG_M2 = {"engine": sp.Rational(1, 2), "mg1": sp.Rational(1, 5), "mg2": sp.Rational(1, 5)}
-
-
 def to_rational(value: Any, what: str) -> sp.Rational:
     """Convert a number (int, float, str, Rational) to an exact Rational.
 
     Floats are converted through their shortest decimal representation, so
     ``2.63`` becomes ``263/100`` rather than the binary approximation.
+
+    Parameters
+    ----------
+    value : int, float, str or sympy.Rational
+        The number.
+    what : str
+        What the number is, for the error message (e.g. ``"final_drive"``).
+
+    Returns
+    -------
+    sympy.Rational
 
     Raises
     ------
@@ -172,7 +180,7 @@ class Topology:
     components: Mapping[str, str]
     links: tuple[tuple[str, str], ...]
     clutches: Mapping[str, tuple[str, str]]
-    final_drive: sp.Rational = sp.Rational(395, 100)
+    final_drive: sp.Rational = field(default_factory=lambda: default_final_drive())
     inertias_kg_m2: Mapping[str, sp.Rational] = field(default_factory=FrozenMapping)
 
     def __post_init__(self) -> None:
@@ -227,7 +235,19 @@ class Topology:
         return yaml.safe_dump(self.to_dict(), sort_keys=False)
 
     def with_clutches(self, clutches: Mapping[str, tuple[str, str]], name: str | None = None) -> Topology:
-        """Return a copy with another clutch set (validated)."""
+        """Return a copy with another clutch set (validated).
+
+        Parameters
+        ----------
+        clutches : mapping of str to (str, str)
+            Clutch name -> (node, node) or (node, ``"ground"``).
+        name : str, optional
+            Name of the copy (default: this topology's name).
+
+        Returns
+        -------
+        Topology
+        """
         data = self.to_dict()
         data["clutches"] = {k: list(v) for k, v in clutches.items()}
         data["name"] = name or self.name
@@ -235,10 +255,57 @@ class Topology:
         return make_topology(data, inertias_kg_m2=dict(self.inertias_kg_m2))
 
 
+@lru_cache(maxsize=1)
+def _vehicle_defaults() -> dict[str, sp.Rational]:
+    """Exact vehicle and component defaults of the bundled thesis vehicle file."""
+    from .data_files import bundled_vehicle_defaults
+
+    data = bundled_vehicle_defaults()
+    vehicle = data["vehicle"]
+
+    def exact(value: Any) -> sp.Rational:
+        return sp.Rational(str(value))
+
+    return {
+        "mass_kg": exact(vehicle["mass_kg"]),
+        "tyre_radius_m": exact(vehicle["tyre_radius_m"]),
+        "final_drive": exact(vehicle["final_drive_ratio"]),
+        "engine": exact(data["engine"]["inertia_kg_m2"]),
+        "mg1": exact(data["mg1"]["inertia_kg_m2"]),
+        "mg2": exact(data["mg2"]["inertia_kg_m2"]),
+    }
+
+
+def default_final_drive() -> sp.Rational:
+    """Final-drive ratio of the bundled thesis vehicle [-], exact (3.95 = 79/20).
+
+    Returns
+    -------
+    sympy.Rational
+    """
+    return _vehicle_defaults()["final_drive"]
+
+
 def default_inertias(final_drive: sp.Rational) -> dict[str, sp.Rational]:
-    """Thesis inertias [kg m^2], the vehicle (1450 kg, 0.33 m) reflected through ``final_drive``."""
-    inertias = dict(DEFAULT_INERTIAS_KG_M2)
-    inertias["output"] = sp.nsimplify(1450 * sp.Rational(33, 100) ** 2 / sp.Rational(final_drive) ** 2)
+    """Thesis inertias [kg m^2]: the components', and the vehicle reflected through ``final_drive``.
+
+    Every value comes from the bundled vehicle file (mass 1450 kg, tyre radius
+    0.33 m, engine 0.5 and motor 0.2 kg m^2 in the thesis), converted exactly.
+
+    Parameters
+    ----------
+    final_drive : sympy.Rational or number
+        Final-drive ratio between the output node and the wheels [-].
+
+    Returns
+    -------
+    dict of str to sympy.Rational
+        ``engine``, ``mg1``, ``mg2`` and ``output`` inertias [kg m^2].
+    """
+    defaults = _vehicle_defaults()
+    inertias = {comp: defaults[comp] for comp in ("engine", "mg1", "mg2")}
+    reflected = defaults["mass_kg"] * defaults["tyre_radius_m"] ** 2 / sp.Rational(final_drive) ** 2
+    inertias["output"] = sp.nsimplify(reflected)
     return inertias
 
 
@@ -258,86 +325,76 @@ def _pair(value: Any, what: str) -> tuple[str, str]:
     return (value[0], value[1])
 
 
-def make_topology(data: Mapping[str, Any], inertias_kg_m2: Mapping[str, Any] | None = None) -> Topology:
-    """Validate a topology given as plain data (the file schema) and build it.
+_TOPOLOGY_KEYS = frozenset(
+    {"name", "gears", "shafts", "components", "links", "clutches", "final_drive", "inertias_kg_m2", "description"}
+)
 
-    Parameters
-    ----------
-    data : mapping
-        Keys ``name``, ``gears``, ``components``, ``clutches`` (required),
-        ``shafts``, ``links``, ``final_drive``, ``inertias_kg_m2`` (optional).
-    inertias_kg_m2 : mapping, optional
-        Component inertias [kg m^2] overriding the thesis defaults.
 
-    Returns
-    -------
-    Topology
-
-    Raises
-    ------
-    TopologyError
-        Naming the offending item: unknown key, gear, node or shaft; a
-        component missing, unknown or on two nodes; a clutch joining a node to
-        itself or duplicating a link; a ratio <= 1 or not a number; duplicate
-        names.
-    """
+def _check_keys(data: Any) -> None:
     if not isinstance(data, Mapping):
         raise TopologyError(f"a topology must be a mapping, got {type(data).__name__}")
-    allowed = {"name", "gears", "shafts", "components", "links", "clutches", "final_drive", "inertias_kg_m2", "description"}
-    unknown = sorted(set(data) - allowed)
+    unknown = sorted(set(data) - _TOPOLOGY_KEYS)
     if unknown:
-        raise TopologyError(f"unknown topology key(s) {unknown}; valid keys: {sorted(allowed)}")
+        raise TopologyError(f"unknown topology key(s) {unknown}; valid keys: {sorted(_TOPOLOGY_KEYS)}")
     for key in ("name", "gears", "components"):
         if key not in data:
             raise TopologyError(f"topology is missing the required key {key!r}")
-    name = _check_name(data["name"], "topology name")
 
-    gears_data = data["gears"]
+
+def _parse_gears(gears_data: Any) -> list[Gear]:
     if not isinstance(gears_data, (list, tuple)) or not gears_data:
         raise TopologyError("'gears' must be a non-empty list of {name, ring_to_sun}")
     gears: list[Gear] = []
-    seen_names: set[str] = set()
     for i, g in enumerate(gears_data):
         if not isinstance(g, Mapping) or set(g) - {"name", "ring_to_sun"} or "name" not in g or "ring_to_sun" not in g:
             raise TopologyError(f"gear #{i + 1} must be {{name: ..., ring_to_sun: ...}}, got {g!r}")
         gname = _check_name(g["name"], f"gear #{i + 1} name")
         if "." in gname:
             raise TopologyError(f"gear name {gname!r} must not contain '.'")
-        if gname in seen_names:
+        if any(gear.name == gname for gear in gears):
             raise TopologyError(f"duplicate gear name {gname!r}")
-        seen_names.add(gname)
         ratio = to_rational(g["ring_to_sun"], f"ring_to_sun of gear {gname!r}")
         if ratio <= 1:
             raise TopologyError(
                 f"ring_to_sun of gear {gname!r} must be > 1 (ring teeth / sun teeth), got {g['ring_to_sun']!r}"
             )
         gears.append(Gear(gname, ratio))
+    return gears
 
-    shafts_data = data.get("shafts") or []
+
+def _parse_shafts(shafts_data: Any, gear_names: set[str]) -> list[str]:
     if not isinstance(shafts_data, (list, tuple)):
         raise TopologyError(f"'shafts' must be a list of names, got {shafts_data!r}")
     shafts: list[str] = []
     for s in shafts_data:
         sname = _check_name(s, "shaft name")
-        if sname in seen_names or sname in shafts:
+        if sname in gear_names or sname in shafts:
             raise TopologyError(f"duplicate name {sname!r} (shaft names must differ from gear and shaft names)")
         shafts.append(sname)
-    nodes = {n for g in gears for n in g.nodes} | set(shafts)
-    gear_names = {g.name for g in gears}
+    return shafts
 
-    def check_node(node: str, what: str, allow_ground: bool = False) -> str:
+
+class _NodeChecker:
+    """Resolves node names against the gears and shafts, with messages naming the culprit."""
+
+    def __init__(self, gears: list[Gear], shafts: list[str]) -> None:
+        self.nodes = {n for g in gears for n in g.nodes} | set(shafts)
+        self.gear_names = {g.name for g in gears}
+
+    def __call__(self, node: str, what: str, allow_ground: bool = False) -> str:
         if allow_ground and node.lower() == GROUND:
             return GROUND
-        if node in nodes:
+        if node in self.nodes:
             return node
         prefix, _, role = node.partition(".")
-        if role and prefix not in gear_names:
-            raise TopologyError(f"{what}: unknown gear {prefix!r} in node {node!r}; gears: {sorted(gear_names)}")
+        if role and prefix not in self.gear_names:
+            raise TopologyError(f"{what}: unknown gear {prefix!r} in node {node!r}; gears: {sorted(self.gear_names)}")
         if role and role not in NODE_ROLES:
             raise TopologyError(f"{what}: unknown node {node!r}; a gear node ends in .S, .R or .C")
-        raise TopologyError(f"{what}: unknown node or shaft {node!r}; valid: {sorted(nodes)}")
+        raise TopologyError(f"{what}: unknown node or shaft {node!r}; valid: {sorted(self.nodes)}")
 
-    comps_data = data["components"]
+
+def _parse_components(comps_data: Any, check_node: _NodeChecker) -> dict[str, str]:
     if not isinstance(comps_data, Mapping):
         raise TopologyError("'components' must map engine, mg1, mg2, output to nodes")
     unknown = sorted(set(comps_data) - set(COMPONENTS))
@@ -353,27 +410,34 @@ def make_topology(data: Mapping[str, Any], inertias_kg_m2: Mapping[str, Any] | N
         if not isinstance(node, str):
             raise TopologyError(f"component {comp!r} must be placed on a node name, got {node!r}")
         components[comp] = check_node(node, f"component {comp!r}")
+    return components
 
+
+def _parse_links(links_data: Any, check_node: _NodeChecker) -> list[tuple[str, str]]:
     links: list[tuple[str, str]] = []
-    for i, raw in enumerate(data.get("links") or []):
+    for i, raw in enumerate(links_data):
         a, b = _pair(raw, f"link #{i + 1}")
         a, b = check_node(a, f"link #{i + 1}"), check_node(b, f"link #{i + 1}")
         if a == b:
             raise TopologyError(f"link #{i + 1} joins node {a!r} to itself")
-        if frozenset((a, b)) in {frozenset(l) for l in links}:
+        if frozenset((a, b)) in {frozenset(link) for link in links}:
             raise TopologyError(f"link #{i + 1} {[a, b]} duplicates another link")
         links.append((a, b))
+    return links
 
-    clutch_data = data.get("clutches") or {}
+
+def _parse_clutches(
+    clutch_data: Any, check_node: _NodeChecker, links: list[tuple[str, str]]
+) -> dict[str, tuple[str, str]]:
     if not isinstance(clutch_data, Mapping):
         raise TopologyError("'clutches' must map clutch names to [node, node] or [node, ground]")
     clutches: dict[str, tuple[str, str]] = {}
-    link_sets = {frozenset(l) for l in links}
+    link_sets = {frozenset(link) for link in links}
     for cname in sorted(clutch_data):
         _check_name(cname, "clutch name")
         if "+" in cname:
             raise TopologyError(f"clutch name {cname!r} must not contain '+' (used to join clutch names)")
-        if cname in nodes or cname in gear_names:
+        if cname in check_node.nodes or cname in check_node.gear_names:
             raise TopologyError(f"duplicate name {cname!r}: a clutch may not share a gear, node or shaft name")
         a, b = _pair(clutch_data[cname], f"clutch {cname!r}")
         a = check_node(a, f"clutch {cname!r}", allow_ground=True)
@@ -391,13 +455,20 @@ def make_topology(data: Mapping[str, Any], inertias_kg_m2: Mapping[str, Any] | N
             if frozenset(other_pair) == pair:
                 raise TopologyError(f"clutch {cname!r} {[a, b]} duplicates clutch {other!r}")
         clutches[cname] = (a, b)
+    return clutches
 
-    final_drive = to_rational(data.get("final_drive", sp.Rational(395, 100)), "final_drive")
+
+def _parse_final_drive(data: Mapping[str, Any]) -> sp.Rational:
+    final_drive = to_rational(data.get("final_drive", default_final_drive()), "final_drive")
     if final_drive <= 0:
         raise TopologyError(f"final_drive must be > 0, got {data.get('final_drive')!r}")
+    return final_drive
 
+
+def _parse_inertias(final_drive: sp.Rational, *sources: Any) -> dict[str, sp.Rational]:
+    """Default inertias, overridden by each source in turn (file, then caller)."""
     inertias = default_inertias(final_drive)
-    for source in (data.get("inertias_kg_m2") or {}, inertias_kg_m2 or {}):
+    for source in sources:
         if not isinstance(source, Mapping):
             raise TopologyError("'inertias_kg_m2' must map component names to inertias [kg m^2]")
         for comp, value in source.items():
@@ -407,7 +478,43 @@ def make_topology(data: Mapping[str, Any], inertias_kg_m2: Mapping[str, Any] | N
             if inertia <= 0:
                 raise TopologyError(f"inertia of {comp!r} must be > 0 kg m^2, got {value!r}")
             inertias[comp] = inertia
+    return inertias
 
+
+def make_topology(data: Mapping[str, Any], inertias_kg_m2: Mapping[str, Any] | None = None) -> Topology:
+    """Validate a topology given as plain data (the file schema) and build it.
+
+    Parameters
+    ----------
+    data : mapping
+        Keys ``name``, ``gears``, ``components``, ``clutches`` (required),
+        ``shafts``, ``links``, ``final_drive`` [-], ``inertias_kg_m2``
+        [kg m^2] (optional).
+    inertias_kg_m2 : mapping, optional
+        Component inertias [kg m^2] overriding the thesis defaults.
+
+    Returns
+    -------
+    Topology
+
+    Raises
+    ------
+    TopologyError
+        Naming the offending item: unknown key, gear, node or shaft; a
+        component missing, unknown or on two nodes; a clutch joining a node to
+        itself or duplicating a link; a ratio <= 1 or not a number; duplicate
+        names.
+    """
+    _check_keys(data)
+    name = _check_name(data["name"], "topology name")
+    gears = _parse_gears(data["gears"])
+    shafts = _parse_shafts(data.get("shafts") or [], {g.name for g in gears})
+    check_node = _NodeChecker(gears, shafts)
+    components = _parse_components(data["components"], check_node)
+    links = _parse_links(data.get("links") or [], check_node)
+    clutches = _parse_clutches(data.get("clutches") or {}, check_node, links)
+    final_drive = _parse_final_drive(data)
+    inertias = _parse_inertias(final_drive, data.get("inertias_kg_m2") or {}, inertias_kg_m2 or {})
     return Topology(
         name=name,
         gears=tuple(gears),
@@ -446,7 +553,13 @@ def _reject_duplicate_json_keys(pairs):
 
 
 def preset_names() -> list[str]:
-    """Names of the bundled topology presets (``data/topologies/*.yaml``)."""
+    """Names of the bundled topology presets (``data/topologies/*.yaml``).
+
+    Returns
+    -------
+    list of str
+        Sorted preset names, e.g. ``["1PG-1", ..., "3PG-2"]``.
+    """
     from .data_files import data_path
 
     return sorted(p.stem for p in data_path("topologies").glob("*.yaml"))
@@ -460,6 +573,10 @@ def load_topology(source: str | Path | Mapping[str, Any]) -> Topology:
     source : str, Path or mapping
         A preset name (see :func:`preset_names`, e.g. ``"2PG-1"``), a path to
         a ``.yaml``/``.yml``/``.json`` file, or the plain data itself.
+
+    Returns
+    -------
+    Topology
 
     Raises
     ------
