@@ -1,0 +1,38 @@
+"""Minimum-fuel DP of the Prius-like layout on the first 120 s of US06, with plots.
+
+Usage: python examples/dp_short_cycle.py [OUT_FOLDER]   (default: a new temporary folder)
+"""
+
+import sys
+import tempfile
+from pathlib import Path
+
+from hevpg_modes.components.params import load_powertrain
+from hevpg_modes.cycles import DriveCycle, load_cycle
+from hevpg_modes.dp import run_dp
+from hevpg_modes.plots.dp_plots import plot_dp_result
+from hevpg_modes.topology import load_topology
+
+
+def main(argv: list[str]) -> None:
+    out = Path(argv[0]) if argv else Path(tempfile.mkdtemp(prefix="hevpg_dp_"))
+    out.mkdir(parents=True, exist_ok=True)
+
+    us06 = load_cycle("us06")
+    keep = us06.time_s <= us06.time_s[0] + 120.0
+    cycle = DriveCycle("us06_120s", us06.time_s[keep], us06.speed_m_s[keep])
+
+    topology = load_topology(Path(__file__).with_name("prius_like.yaml"))
+    powertrain = load_powertrain()  # the bundled thesis vehicle
+    result = run_dp(topology, cycle, powertrain, soc_final="sustain", grid="coarse")
+
+    print(result.to_frame()[["time_s", "mode_name", "soc"]].head().to_string())
+    totals = result.totals
+    print(f"engine fuel: {totals['engine_fuel_g']:.1f} g over {totals['distance_km']:.2f} km, "
+          f"SoC {totals['soc_initial']:.3f} -> {totals['soc_final']:.3f}")
+    for path in plot_dp_result(result, out, powertrain):
+        print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
