@@ -48,6 +48,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ComponentError
+from ._defaults import file_default
+
+# Nominal open-circuit voltage of the optional internal-resistance model [V]:
+# 28 modules (Table 3.1) of 12.5 V, an assumption (the thesis gives no voltage).
+_NOMINAL_VOLTAGE_V = 350.0
 
 __all__ = ["Battery", "EnergyCountingBattery", "InternalResistanceBattery"]
 
@@ -148,11 +153,11 @@ class EnergyCountingBattery(Battery):
         Terminal power limits (default 120 kW each, not binding).
     """
 
-    capacity_wh: float = 27000.0
-    soc_min: float = 0.3
-    soc_max: float = 0.9
-    max_discharge_power_w: float = 120e3
-    max_charge_power_w: float = 120e3
+    capacity_wh: float = file_default("battery", "capacity_wh")
+    soc_min: float = file_default("battery", "soc_min")
+    soc_max: float = file_default("battery", "soc_max")
+    max_discharge_power_w: float = file_default("battery", "max_discharge_power_w")
+    max_charge_power_w: float = file_default("battery", "max_charge_power_w")
 
     def __post_init__(self):
         if not (self.capacity_wh > 0) or not np.isfinite(self.capacity_wh):
@@ -195,14 +200,14 @@ class InternalResistanceBattery(Battery):
         As :class:`EnergyCountingBattery`.
     """
 
-    capacity_ah: float = 27000.0 / 350.0
-    open_circuit_voltage_v: float | tuple = 350.0
+    capacity_ah: float = file_default("battery", "capacity_wh") / _NOMINAL_VOLTAGE_V
+    open_circuit_voltage_v: float | tuple = _NOMINAL_VOLTAGE_V
     resistance_ohm: float | tuple = 0.1
     soc_points: tuple | None = None
-    soc_min: float = 0.3
-    soc_max: float = 0.9
-    max_discharge_power_w: float = 120e3
-    max_charge_power_w: float = 120e3
+    soc_min: float = file_default("battery", "soc_min")
+    soc_max: float = file_default("battery", "soc_max")
+    max_discharge_power_w: float = file_default("battery", "max_discharge_power_w")
+    max_charge_power_w: float = file_default("battery", "max_charge_power_w")
 
     def __post_init__(self):
         if not (self.capacity_ah > 0) or not np.isfinite(self.capacity_ah):

@@ -61,6 +61,7 @@ import pandas as pd
 
 from ..constants import RPM
 from ..errors import ComponentError
+from ._defaults import file_default
 from ._grid import bilinear, read_grid_csv
 
 __all__ = [
@@ -77,9 +78,7 @@ __all__ = [
 
 
 #: Thesis max-torque polynomial (Appendix A), highest power first, ω in rad/s.
-THESIS_MAX_TORQUE_POLYNOMIAL: tuple[float, ...] = (
-    -3.002e-14, 6.96e-11, -5.712e-8, 1.885e-5, -0.001907, 0.05586, 91.09,
-)
+THESIS_MAX_TORQUE_POLYNOMIAL: tuple[float, ...] = file_default("engine", "max_torque_polynomial")
 
 #: Coefficients ``p_ij`` of the printed quintic (eq. 3.3): q = Σ p_ij n^i T^j,
 #: n in rpm, T in Nm, q in mm³/cycle.  ``p23`` is printed as a second "p32".
@@ -99,7 +98,8 @@ _TORQUE_TOL_NM = 1e-9
 
 
 def thesis_max_torque_nm(speed_rad_s, polynomial=THESIS_MAX_TORQUE_POLYNOMIAL,
-                         torque_cap_nm: float = 142.0, max_power_w: float | None = 50e3):
+                         torque_cap_nm: float = file_default("engine", "max_torque_cap_nm"),
+                         max_power_w: float | None = file_default("engine", "max_power_w")):
     """Full-load torque ``min(poly(ω), cap, P_max/ω)`` [N·m] (no speed bounds).
 
     Parameters
@@ -115,8 +115,10 @@ def thesis_max_torque_nm(speed_rad_s, polynomial=THESIS_MAX_TORQUE_POLYNOMIAL,
     speed = np.asarray(speed_rad_s, dtype=float)
     torque = np.minimum(np.polyval(np.asarray(polynomial, dtype=float), speed), torque_cap_nm)
     if max_power_w is not None:
-        # Divide only where the speed is positive: at rest the hyperbola is no limit.
-        power_limited = np.divide(max_power_w, speed, out=np.full_like(speed, np.inf), where=speed > 0)
+        # Divide only where the speed is positive: at rest the hyperbola is no limit.  At a
+        # subnormal speed the quotient overflows to inf, which is the right limit too.
+        with np.errstate(over="ignore"):
+            power_limited = np.divide(max_power_w, speed, out=np.full_like(speed, np.inf), where=speed > 0)
         torque = np.minimum(torque, power_limited)
     return torque
 
@@ -249,13 +251,13 @@ class _ThesisFullLoadEngine(Engine):
     Table 3.1 / Appendix A.
     """
 
-    max_speed_rad_s: float = 500.0
-    min_speed_on_rad_s: float = 75.0
-    inertia_kg_m2: float = 0.5
-    lower_heating_value_j_kg: float = 42.0e6
+    max_speed_rad_s: float = file_default("engine", "max_speed_rad_s")
+    min_speed_on_rad_s: float = file_default("engine", "min_speed_on_rad_s")
+    inertia_kg_m2: float = file_default("engine", "inertia_kg_m2")
+    lower_heating_value_j_kg: float = file_default("engine", "lower_heating_value_j_kg")
     max_torque_polynomial: tuple = THESIS_MAX_TORQUE_POLYNOMIAL
-    max_torque_cap_nm: float = 142.0
-    max_power_w: float | None = 50e3
+    max_torque_cap_nm: float = file_default("engine", "max_torque_cap_nm")
+    max_power_w: float | None = file_default("engine", "max_power_w")
 
     def _check_thesis_full_load(self):
         object.__setattr__(self, "max_torque_polynomial", tuple(float(c) for c in self.max_torque_polynomial))
@@ -328,14 +330,15 @@ class WillansEngine(_ThesisFullLoadEngine):
     See the module docstring, [2]_ and [3]_.
     """
 
-    lower_heating_value_j_kg: float = 42.0e6
-    indicated_efficiency_peak: float = 0.38374
-    indicated_efficiency_peak_speed_rad_s: float = 215.74
-    indicated_efficiency_curvature_low_s2_rad2: float = 2.0e-6
-    indicated_efficiency_curvature_high_s2_rad2: float = 3.0e-7
-    loss_torque_nm: float = 11.6
-    loss_torque_linear_nm_s_rad: float = 0.0171
-    loss_torque_quadratic_nm_s2_rad2: float = 5.44e-5
+    indicated_efficiency_peak: float = file_default("engine", "indicated_efficiency_peak")
+    indicated_efficiency_peak_speed_rad_s: float = file_default("engine", "indicated_efficiency_peak_speed_rad_s")
+    indicated_efficiency_curvature_low_s2_rad2: float = file_default(
+        "engine", "indicated_efficiency_curvature_low_s2_rad2")
+    indicated_efficiency_curvature_high_s2_rad2: float = file_default(
+        "engine", "indicated_efficiency_curvature_high_s2_rad2")
+    loss_torque_nm: float = file_default("engine", "loss_torque_nm")
+    loss_torque_linear_nm_s_rad: float = file_default("engine", "loss_torque_linear_nm_s_rad")
+    loss_torque_quadratic_nm_s2_rad2: float = file_default("engine", "loss_torque_quadratic_nm_s2_rad2")
 
     def __post_init__(self):
         self._check_thesis_full_load()
@@ -524,9 +527,9 @@ class MapEngine(Engine):
     max_torque_speed_rad_s: np.ndarray | None = None
     max_torque_curve_nm: np.ndarray | None = None
     max_speed_rad_s: float | None = None
-    min_speed_on_rad_s: float = 75.0
-    inertia_kg_m2: float = 0.5
-    lower_heating_value_j_kg: float = 42.0e6
+    min_speed_on_rad_s: float = file_default("engine", "min_speed_on_rad_s")
+    inertia_kg_m2: float = file_default("engine", "inertia_kg_m2")
+    lower_heating_value_j_kg: float = file_default("engine", "lower_heating_value_j_kg")
     name: str = "map"
     _node_top_torque: np.ndarray = field(init=False, repr=False)
 
@@ -573,7 +576,7 @@ class MapEngine(Engine):
         object.__setattr__(self, "_node_top_torque", top)
 
     @classmethod
-    def from_csv(cls, path, max_torque_path=None, **parameters) -> "MapEngine":
+    def from_csv(cls, path, max_torque_path=None, **parameters) -> MapEngine:
         """Read a map from CSV.
 
         Parameters

@@ -41,8 +41,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..constants import RPM
 from ..errors import ComponentError
+from ._defaults import file_default, section_defaults
 from ._grid import bilinear, read_grid_csv
 
 __all__ = ["MotorGenerator", "LossModelMotor", "MapMotor", "thesis_mg1", "thesis_mg2", "export_motor_map"]
@@ -102,9 +102,11 @@ class MotorGenerator(ABC):
         """
         speed = np.asarray(speed_rad_s, dtype=float)
         magnitude = np.abs(speed)
-        # Divide only where the machine turns: at rest the power limit allows any torque.
-        power_limited = np.divide(self.max_power_w, magnitude, out=np.full_like(magnitude, np.inf),
-                                  where=magnitude > 0)
+        # Divide only where the machine turns: at rest the power limit allows any torque.  At
+        # a subnormal speed the quotient overflows to inf, which is the right limit too.
+        with np.errstate(over="ignore"):
+            power_limited = np.divide(self.max_power_w, magnitude, out=np.full_like(magnitude, np.inf),
+                                      where=magnitude > 0)
         torque = np.minimum(self.max_torque_nm_abs, power_limited)
         inside = (speed >= self.min_speed_rad_s) & (speed <= self.max_speed_rad_s)
         return np.where(inside, torque, np.nan)
@@ -170,7 +172,9 @@ class MotorGenerator(ABC):
         electrical = self.electrical_power_w(speed, torque)
         eta = np.zeros_like(mechanical)
         np.divide(mechanical, electrical, out=eta, where=mechanical > 0)
-        np.divide(electrical, mechanical, out=eta, where=mechanical < 0)
+        # A generator at a subnormal power overflows to -inf, which the clip below makes 0.
+        with np.errstate(over="ignore"):
+            np.divide(electrical, mechanical, out=eta, where=mechanical < 0)
         eta = np.clip(eta, 0.0, 1.0)
         return np.where(np.isnan(electrical), np.nan, eta)
 
@@ -215,15 +219,15 @@ class LossModelMotor(MotorGenerator):
         ``P_0``.
     """
 
-    max_torque_nm_abs: float = 200.0
-    max_power_w: float = 60e3
-    max_speed_rad_s: float = 13000 * RPM
+    max_torque_nm_abs: float = file_default("mg2", "max_torque_nm_abs")
+    max_power_w: float = file_default("mg2", "max_power_w")
+    max_speed_rad_s: float = file_default("mg2", "max_speed_rad_s")
     min_speed_rad_s: float | None = None
-    inertia_kg_m2: float = 0.2
-    copper_loss_w_per_nm2: float = 0.14
-    iron_loss_w_s_rad: float = 2.6
-    windage_loss_w_s2_rad2: float = 4.0e-4
-    standby_loss_w: float = 0.0
+    inertia_kg_m2: float = file_default("mg2", "inertia_kg_m2")
+    copper_loss_w_per_nm2: float = file_default("mg2", "copper_loss_w_per_nm2")
+    iron_loss_w_s_rad: float = file_default("mg2", "iron_loss_w_s_rad")
+    windage_loss_w_s2_rad2: float = file_default("mg2", "windage_loss_w_s2_rad2")
+    standby_loss_w: float = file_default("mg2", "standby_loss_w")
     name: str = "mg"
 
     def __post_init__(self):
@@ -242,30 +246,47 @@ class LossModelMotor(MotorGenerator):
                 + self.standby_loss_w)
 
 
-def thesis_mg2(**overrides) -> LossModelMotor:
-    """MG2 of the thesis (Table 3.1): 60 kW, ±200 Nm, ±13 000 rpm, 0.2 kg·m².
-
-    Loss constants: ``k_c = 0.14``, ``k_i = 2.6``, ``k_w = 4e-4`` (95.2% peak).
-    """
-    parameters = dict(max_torque_nm_abs=200.0, max_power_w=60e3, max_speed_rad_s=13000 * RPM,
-                      inertia_kg_m2=0.2, copper_loss_w_per_nm2=0.14, iron_loss_w_s_rad=2.6,
-                      windage_loss_w_s2_rad2=4.0e-4, name="mg2")
+def _thesis_machine(section: str, overrides: dict) -> LossModelMotor:
+    parameters = {**section_defaults(section), "name": section}
     parameters.update(overrides)
     return LossModelMotor(**parameters)
+
+
+def thesis_mg2(**overrides) -> LossModelMotor:
+    """MG2 of the thesis (Table 3.1): section ``mg2`` of the bundled vehicle file.
+
+    Parameters
+    ----------
+    **overrides
+        Any :class:`LossModelMotor` field, replacing the file's value.
+
+    Returns
+    -------
+    LossModelMotor
+        60 kW, ±200 Nm, ±13 000 rpm, 0.2 kg·m² with the file's loss constants
+        (95.2% peak efficiency).
+    """
+    return _thesis_machine("mg2", overrides)
 
 
 def thesis_mg1(**overrides) -> LossModelMotor:
-    """MG1 of the thesis (Table 3.1): 42 kW, ±200 Nm, ±30 000 rpm, 0.2 kg·m².
+    """MG1 of the thesis (Table 3.1): section ``mg1`` of the bundled vehicle file.
 
-    Loss constants: ``k_c = 0.2``, ``k_i = 2.0``, ``k_w = 1e-4`` (95.1% peak).
-    The speed range is the rated ±3141.6 rad/s, not Appendix A's -400..4000
+    The speed range is the rated ±30 000 rpm, not Appendix A's -400..4000
     rad/s (see the module docstring).
+
+    Parameters
+    ----------
+    **overrides
+        Any :class:`LossModelMotor` field, replacing the file's value.
+
+    Returns
+    -------
+    LossModelMotor
+        42 kW, ±200 Nm, 0.2 kg·m² with the file's loss constants (95.1% peak
+        efficiency).
     """
-    parameters = dict(max_torque_nm_abs=200.0, max_power_w=42e3, max_speed_rad_s=30000 * RPM,
-                      inertia_kg_m2=0.2, copper_loss_w_per_nm2=0.2, iron_loss_w_s_rad=2.0,
-                      windage_loss_w_s2_rad2=1.0e-4, name="mg1")
-    parameters.update(overrides)
-    return LossModelMotor(**parameters)
+    return _thesis_machine("mg1", overrides)
 
 
 @dataclass(frozen=True, eq=False)
@@ -298,11 +319,11 @@ class MapMotor(MotorGenerator):
     torque_grid_nm: np.ndarray
     map_values: np.ndarray
     map_kind: str = "loss_w"
-    max_torque_nm_abs: float = 200.0
-    max_power_w: float = 60e3
-    max_speed_rad_s: float = 13000 * RPM
+    max_torque_nm_abs: float = file_default("mg2", "max_torque_nm_abs")
+    max_power_w: float = file_default("mg2", "max_power_w")
+    max_speed_rad_s: float = file_default("mg2", "max_speed_rad_s")
     min_speed_rad_s: float | None = None
-    inertia_kg_m2: float = 0.2
+    inertia_kg_m2: float = file_default("mg2", "inertia_kg_m2")
     name: str = "mg"
 
     def __post_init__(self):
@@ -337,7 +358,7 @@ class MapMotor(MotorGenerator):
         return bool(self.speed_grid_rad_s[0] >= 0 and self.torque_grid_nm[0] >= 0)
 
     @classmethod
-    def from_csv(cls, path, **parameters) -> "MapMotor":
+    def from_csv(cls, path, **parameters) -> MapMotor:
         """Read a map from a long-format CSV grid.
 
         Parameters

@@ -38,6 +38,7 @@ import yaml
 
 from ..data_files import data_path
 from ..errors import ComponentError
+from ._defaults import file_default
 from .battery import Battery, EnergyCountingBattery, InternalResistanceBattery
 from .engine import Engine, MapEngine, ThesisQuinticEngine, WillansEngine
 from .motor import LossModelMotor, MapMotor, MotorGenerator, thesis_mg1, thesis_mg2
@@ -89,7 +90,7 @@ class Powertrain:
     mg2: MotorGenerator
     battery: Battery
     vehicle: Vehicle
-    initial_soc: float = 0.80
+    initial_soc: float = file_default("initial_soc")
     source: str = ""
 
     def __post_init__(self):

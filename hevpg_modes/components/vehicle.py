@@ -37,6 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ComponentError
+from ._defaults import file_default
 
 __all__ = ["Vehicle"]
 
@@ -77,18 +78,18 @@ class Vehicle:
         (0, 1], negative coefficients, or only some of the A/B/C coefficients.
     """
 
-    mass_kg: float = 1450.0
-    rolling_resistance_coefficient: float = 0.015
-    drag_coefficient: float = 0.3
-    frontal_area_m2: float = 2.1
-    air_density_kg_m3: float = 1.225
-    gravity_m_s2: float = 9.8
-    tyre_radius_m: float = 0.33
-    final_drive_ratio: float = 3.95
-    final_drive_efficiency: float = 1.0
-    road_load_a_n: float | None = None
-    road_load_b_n_s_m: float | None = None
-    road_load_c_n_s2_m2: float | None = None
+    mass_kg: float = file_default("vehicle", "mass_kg")
+    rolling_resistance_coefficient: float = file_default("vehicle", "rolling_resistance_coefficient")
+    drag_coefficient: float = file_default("vehicle", "drag_coefficient")
+    frontal_area_m2: float = file_default("vehicle", "frontal_area_m2")
+    air_density_kg_m3: float = file_default("vehicle", "air_density_kg_m3")
+    gravity_m_s2: float = file_default("vehicle", "gravity_m_s2")
+    tyre_radius_m: float = file_default("vehicle", "tyre_radius_m")
+    final_drive_ratio: float = file_default("vehicle", "final_drive_ratio")
+    final_drive_efficiency: float = file_default("vehicle", "final_drive_efficiency")
+    road_load_a_n: float | None = file_default("vehicle", "road_load_a_n")
+    road_load_b_n_s_m: float | None = file_default("vehicle", "road_load_b_n_s_m")
+    road_load_c_n_s2_m2: float | None = file_default("vehicle", "road_load_c_n_s2_m2")
 
     def __post_init__(self):
         for key in ("mass_kg", "tyre_radius_m", "final_drive_ratio", "gravity_m_s2",
