@@ -6,6 +6,7 @@ from the numpydoc docstrings of the package (autosummary + numpydoc).
 """
 
 import os
+import re
 import sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -34,7 +35,10 @@ myst_heading_anchors = 4
 myst_enable_extensions = ["colon_fence", "dollarmath"]
 
 # API reference: one generated page per public module (docs/api/generated/,
-# not committed); a module's __all__ decides what is documented.
+# not committed, rebuilt by tools/build_docs.sh); a module's __all__ decides
+# what is documented.  The module template (``_templates/autosummary``) lets
+# automodule document the members, so type aliases in __all__ need no stub page.
+templates_path = ["_templates"]
 autosummary_generate = True
 autosummary_ignore_module_all = False
 autosummary_imported_members = False
@@ -47,6 +51,49 @@ autodoc_member_order = "bysource"
 numpydoc_show_class_members = False
 numpydoc_class_members_toctree = False
 numpydoc_xref_param_type = False
+
+# numpydoc "References" sections are bibliographies: their entries need not be
+# cited in the text, so docutils' "citation is not referenced" does not apply.
+suppress_warnings = ["ref.citation"]
+
+# A class docstring may cite the references of its module docstring ("[2]_").
+# numpydoc renames only the citations of the docstring's own References
+# section; any "[n]_" left after it has no target in that docstring and is
+# shown as plain "[n]" instead of failing the build.
+_FOREIGN_CITATION = re.compile(r"\[(\d+)\]_")
+
+
+def _plain_foreign_citations(app, what, name, obj, options, lines):
+    for i, line in enumerate(lines):
+        lines[i] = _FOREIGN_CITATION.sub(r"[\1]", line)
+
+
+def _signature_for_callables_only(app):
+    """Keep numpydoc's signature rewriting away from module-level data.
+
+    numpydoc treats a type alias such as ``tuple[int, ...]`` as a callable and
+    returns a signature for it; Sphinx then fails on a data entry that has no
+    signature slot ("list assignment index out of range").
+    """
+    from numpydoc.numpydoc import mangle_signature
+
+    for listener in list(app.events.listeners.get("autodoc-process-signature", [])):
+        if listener.handler is mangle_signature:
+            app.disconnect(listener.id)
+
+    def mangle_callable_signature(app, what, name, obj, options, sig, retann):
+        if what in ("data", "attribute", "type"):
+            return None
+        return mangle_signature(app, what, name, obj, options, sig, retann)
+
+    app.connect("autodoc-process-signature", mangle_callable_signature)
+
+
+def setup(app):
+    # numpydoc rewrites the docstring at the default priority (500); run after it.
+    app.connect("autodoc-process-docstring", _plain_foreign_citations, priority=600)
+    _signature_for_callables_only(app)
+
 
 html_theme = "pydata_sphinx_theme"
 html_title = "hevpg_modes"

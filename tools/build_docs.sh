@@ -1,6 +1,8 @@
 #!/bin/sh
 # Build the documentation site into docs/_build/html; every warning is an error.
 # Needs the docs extra: pip install ".[docs]"
+# The API stubs are regenerated on each build, so renamed modules leave no stale page.
 set -e
 cd "$(dirname "$0")/.."
+rm -rf docs/api/generated
 exec python -m sphinx -W --keep-going -b html docs docs/_build/html "$@"
