@@ -1,0 +1,40 @@
+"""The scripts in examples/ run and produce what they promise."""
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+
+
+def run_example(script: str, *args: str) -> str:
+    completed = subprocess.run(
+        [sys.executable, str(EXAMPLES / script), *args],
+        capture_output=True, text=True, timeout=300, cwd=EXAMPLES.parent,
+    )
+    assert completed.returncode == 0, completed.stderr
+    return completed.stdout
+
+
+def test_mode_table_of_the_prius_like_file():
+    out = run_example("mode_table.py")
+    assert "input split" in out
+    assert "no clutch: mode type 3, dof 2" in out
+
+
+def test_mode_table_of_a_preset():
+    out = run_example("mode_table.py", "2PG-1")
+    assert "CL1" in out and "useful" in out
+
+
+def test_dp_on_a_short_cycle_writes_plots(tmp_path):
+    out = run_example("dp_short_cycle.py", str(tmp_path))
+    fuel = re.search(r"engine fuel: ([0-9.]+) g over ([0-9.]+) km", out)
+    assert fuel, out
+    assert 0 < float(fuel.group(1)) < 500
+    assert float(fuel.group(2)) == pytest.approx(2.03, abs=0.01)  # first 120 s of US06
+    pngs = sorted(p.name for p in tmp_path.glob("*.png"))
+    assert len(pngs) == 2 and all((tmp_path / p).stat().st_size > 0 for p in pngs)
