@@ -20,36 +20,24 @@ import os
 import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from .components.params import load_powertrain
 from .constants import THESIS_PRESETS
+from .cycles import DriveCycle, load_cycle
+from .dp import run_dp
+from .errors import InfeasibleCycleError
 from .thesis_tables import thesis_table_3_3
-from .data_files import data_path
+from .topology import Topology, load_topology, preset_names
 
-__all__ = ["THESIS_PRESETS", "thesis_table_3_3", "compare_topologies", "CompareResult", "format_table"]
-
-#: The five layouts of the thesis, in its order.
-
-
-def _topology_name(spec) -> str:
-    from .topology import Topology, load_topology
-
-    if isinstance(spec, Topology):
-        return spec.name
-    return load_topology(spec).name
+__all__ = ["compare_topologies", "CompareResult", "format_table"]
 
 
 def _one(args) -> dict:
     """Worker: sustain and free DP of one topology on shared candidates (picklable result)."""
     spec, cycle, vehicle, grid, repeat, modes_wanted, keep_frames, options = args
-    from .components.params import load_powertrain
-    from .cycles import load_cycle
-    from .dp import run_dp
-    from .topology import Topology, load_topology
-
     topology = spec if isinstance(spec, Topology) else load_topology(spec)  # a dict is a topology too
     powertrain = load_powertrain(vehicle) if vehicle else load_powertrain()
     cyc = load_cycle(cycle) if isinstance(cycle, str) else cycle
@@ -58,8 +46,6 @@ def _one(args) -> dict:
     out = {"name": topology.name, "runs": {}, "frames": {}}
     t0 = time.perf_counter()
     candidates = None
-    from .errors import InfeasibleCycleError
-
     for mode in modes_wanted:
         # thesis needs both Pareto staircases; sustain and free share one set.
         reuse = candidates if mode != "thesis" else None
@@ -197,20 +183,13 @@ def compare_topologies(
     tank-to-wheel ratio (total fuel / positive wheel energy); it is shown
     beside the fuel, not added to it.
     """
-    from .cycles import DriveCycle
-    from .topology import preset_names
-
     start = time.perf_counter()
     if topologies is None or len(topologies) == 0:
         available = set(preset_names())
         topologies = [p for p in THESIS_PRESETS if p in available]
     topologies = list(topologies)
-    from .cycles import load_cycle
-
     cycle_name = cycle.name if isinstance(cycle, DriveCycle) else load_cycle(cycle).name
     modes = [primary] + (["free"] if accounting and primary != "free" else [])
-    from .topology import Topology
-
     # Topology objects hold mapping proxies (not picklable): send their plain data.
     specs = [t.to_dict() if isinstance(t, Topology) else t for t in topologies]
     jobs = [(t, cycle, None if vehicle is None else str(vehicle), grid, repeat, modes, keep_frames, dp_options)
@@ -299,39 +278,3 @@ def format_table(result: CompareResult) -> str:
     lines.append(f"saving vs {f['topology'].iloc[0]} in % (positive = less fuel); runtime {result.runtime_s:.1f} s")
     return "\n".join(lines)
 
-
-def write_compare_outputs(result: CompareResult, folder, powertrain=None) -> list[Path]:
-    """CSV, JSON and plots of a comparison into ``folder``."""
-    import json
-
-    from .plots.dp_plots import plot_engine_points, plot_fuel_bars, plot_timeline
-
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
-    written = []
-    table = folder / f"compare_{result.cycle}.csv"
-    result.to_frame().to_csv(table, index=False)
-    written.append(table)
-    js = folder / f"compare_{result.cycle}.json"
-    js.write_text(json.dumps(result.to_dict(), indent=2, default=float))
-    written.append(js)
-    for name, frames in result.frames.items():
-        for mode, frame in frames.items():
-            p = folder / f"dp_{name}_{result.cycle}_{mode}.csv"
-            frame.to_csv(p, index=False)
-            written.append(p)
-    if result.frames:
-        primary = {n: fr[result.primary] for n, fr in result.frames.items() if result.primary in fr}
-        written.append(plot_timeline(primary, folder / f"timeline_{result.cycle}_{result.primary}.png",
-                                     title=f"{result.cycle}, {result.primary}"))
-        acc = {n: fr["free"] for n, fr in result.frames.items() if "free" in fr}
-        if acc and result.primary != "free":
-            written.append(plot_timeline(acc, folder / f"timeline_{result.cycle}_free.png",
-                                         title=f"{result.cycle}, free final SoC (thesis accounting)"))
-        if powertrain is None:
-            from .components.params import load_powertrain
-
-            powertrain = load_powertrain()
-        written.append(plot_engine_points(primary, powertrain.engine, folder / f"engine_points_{result.cycle}.png"))
-    written.append(plot_fuel_bars(result, folder / f"fuel_bars_{result.cycle}.png"))
-    return written

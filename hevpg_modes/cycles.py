@@ -218,7 +218,7 @@ class DriveCycle:
             "samples": len(self),
         }
 
-    def repeat(self, n: int) -> "DriveCycle":
+    def repeat(self, n: int) -> DriveCycle:
         """Return ``n`` copies of the cycle driven back to back.
 
         The last sample of one copy and the first of the next are the same

@@ -16,12 +16,19 @@ import sys
 
 from ..errors import HevpgError
 
-# Sub-command modules, in the order they appear in ``hevpg --help``.
+__all__ = ["main", "build_parser", "SUBCOMMAND_MODULES"]
+
+#: Sub-command modules (``<name>_cmd``), in the order they appear in ``hevpg --help``.
 SUBCOMMAND_MODULES = ["modes", "enumerate", "cycles", "maps", "dp", "compare", "simulate"]
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """Build the ``hevpg`` argument parser with every available sub-command."""
+    """Build the ``hevpg`` argument parser with every sub-command.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+    """
     parser = argparse.ArgumentParser(
         prog="hevpg",
         description="Planetary-gear hybrid powertrains: modes, enumeration, "
@@ -29,19 +36,23 @@ def build_parser() -> argparse.ArgumentParser:
     )
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in SUBCOMMAND_MODULES:
-        try:
-            module = importlib.import_module(f"{__name__}.{name}_cmd")
-        except ModuleNotFoundError as exc:
-            # A sub-command whose module is not written yet is simply absent.
-            if exc.name == f"{__name__}.{name}_cmd":
-                continue
-            raise
-        module.register(subparsers)
+        importlib.import_module(f"{__name__}.{name}_cmd").register(subparsers)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``hevpg`` console script."""
+    """Entry point of the ``hevpg`` console script.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Arguments without the program name; default ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        Exit code: 0 on success, 2 for a usage error or a :class:`~hevpg_modes.errors.HevpgError`.
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):

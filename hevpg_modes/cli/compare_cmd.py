@@ -6,8 +6,17 @@ import argparse
 
 from .common import log, out_dir, print_json
 
+__all__ = ["register", "run"]
+
 
 def register(subparsers) -> None:
+    """Add the ``hevpg compare`` parser to ``subparsers``.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The sub-command collection of the ``hevpg`` parser.
+    """
     p = subparsers.add_parser(
         "compare",
         help="minimum fuel of the five thesis topologies (or given files) beside the thesis's Table 3.3",
@@ -32,7 +41,20 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..compare import compare_topologies, format_table, write_compare_outputs
+    """Run ``hevpg compare``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments.
+
+    Returns
+    -------
+    int
+        Exit code (0).
+    """
+    from ..compare import compare_topologies, format_table
+    from ..outputs.compare import write_compare_outputs
 
     folder = out_dir(args.out)
     log("hevpg compare: running the DP on each topology ...")

@@ -9,8 +9,17 @@ import pandas as pd
 from ..cycles import list_cycles, load_cycle
 from .common import print_json
 
+__all__ = ["register", "run"]
+
 
 def register(subparsers) -> None:
+    """Add the ``hevpg cycles`` parser to ``subparsers``.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The sub-command collection of the ``hevpg`` parser.
+    """
     p = subparsers.add_parser(
         "cycles",
         help="list the bundled drive cycles: duration, distance, max and mean speed",
@@ -25,6 +34,18 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``hevpg cycles``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments.
+
+    Returns
+    -------
+    int
+        Exit code (0).
+    """
     names = args.cycles or list_cycles()
     rows = [load_cycle(name, unit=args.unit, resample=args.resample).summary() for name in names]
     if args.json:

@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import json
 
 from .common import log, out_dir, print_json, print_key_values
+
+__all__ = ["register", "run"]
 
 _JSON_KEYS = ("topology", "cycle", "soc_final_mode", "grid", "engine_fuel_g", "equivalent_fuel_g",
               "total_fuel_g", "fuel_l_100km", "soc_initial", "soc_final", "mode_shifts", "engine_starts",
@@ -14,6 +15,13 @@ _JSON_KEYS = ("topology", "cycle", "soc_final_mode", "grid", "engine_fuel_g", "e
 
 
 def register(subparsers) -> None:
+    """Add the ``hevpg dp`` parser to ``subparsers``.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The sub-command collection of the ``hevpg`` parser.
+    """
     p = subparsers.add_parser(
         "dp",
         help="globally optimal (on a grid) mode, engine on/off and torque split over a cycle",
@@ -44,6 +52,18 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``hevpg dp``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments.
+
+    Returns
+    -------
+    int
+        Exit code (0).
+    """
     from ..components.params import load_powertrain
     from ..cycles import load_cycle
     from ..dp import run_dp
@@ -59,14 +79,10 @@ def run(args: argparse.Namespace) -> int:
     totals = result.totals
     folder = out_dir(args.out)
     if folder is not None:
-        from ..plots.dp_plots import plot_dp_result
+        from ..outputs.dp import write_dp_outputs
 
         stem = f"dp_{topology.name}_{totals['cycle']}_{args.soc_final}"
-        csv = folder / f"{stem}.csv"
-        result.frame.to_csv(csv, index=False)
-        (folder / f"{stem}.json").write_text(json.dumps(totals, indent=2, default=float))
-        files = [csv, folder / f"{stem}.json"] + plot_dp_result(result, folder, powertrain)
-        for path in files:
+        for path in write_dp_outputs(result, folder, powertrain, stem):
             log(f"wrote {path}")
     if args.json:
         print_json(totals)

@@ -7,8 +7,17 @@ import argparse
 from ..components.params import load_powertrain
 from .common import log, out_dir, print_json
 
+__all__ = ["register", "run"]
+
 
 def register(subparsers) -> None:
+    """Add the ``hevpg maps`` parser to ``subparsers``.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The sub-command collection of the ``hevpg`` parser.
+    """
     p = subparsers.add_parser(
         "maps",
         help="plot the engine and motor efficiency maps and drive-cycle traces",
@@ -27,6 +36,18 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``hevpg maps``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments.
+
+    Returns
+    -------
+    int
+        Exit code (0).
+    """
     # Imported here so that other sub-commands do not pay for matplotlib.
     from ..plots.maps import write_component_plots
 

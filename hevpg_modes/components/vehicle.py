@@ -46,26 +46,29 @@ __all__ = ["Vehicle"]
 class Vehicle:
     """Vehicle body, tyres, final drive and road load.
 
+    Every default is the ``vehicle`` section of the bundled
+    ``data/components/thesis_vehicle.yaml`` (thesis Table 3.1, Appendix A).
+
     Parameters
     ----------
     mass_kg : float [kg]
-        Vehicle test mass (thesis: 1450 kg).
+        Vehicle test mass.
     rolling_resistance_coefficient : float [-]
-        ``f0`` (thesis: 0.015).
+        ``f0``.
     drag_coefficient : float [-]
-        ``c_d`` (thesis: 0.3).
+        ``c_d``.
     frontal_area_m2 : float [m²]
-        ``A`` (thesis: 2.1 m²).
+        ``A``.
     air_density_kg_m3 : float [kg/m³]
-        ``rho`` (thesis: 1.225).
+        ``rho``.
     gravity_m_s2 : float [m/s²]
-        ``g`` (thesis: 9.8).
+        ``g``.
     tyre_radius_m : float [m]
-        Rolling radius (thesis: 0.33 m).
+        Rolling radius.
     final_drive_ratio : float [-]
-        ``i_fd`` (thesis: 3.95): output-shaft speed over wheel speed.
+        ``i_fd``: output-shaft speed over wheel speed.
     final_drive_efficiency : float [-]
-        ``eta_fd`` in (0, 1]; default 1 (lossless, as in the thesis).
+        ``eta_fd`` in (0, 1] (the thesis's final drive is lossless).
     road_load_a_n, road_load_b_n_s_m, road_load_c_n_s2_m2 : float, optional
         Road-load coefficients ``F = A + B v + C v²`` [N, N·s/m, N·s²/m²].
         Give all three to replace the rolling and aerodynamic terms; give none
@@ -123,21 +126,27 @@ class Vehicle:
         return self.road_load_a_n is not None
 
     def road_load_force_n(self, speed_m_s, accel_m_s2, grade_rad=0.0):
-        """Tractive force needed at the wheels [N].
+        """Tractive force needed at the wheels [N]: the one road-load function.
+
+        The DP (per step) and the forward simulation (per integration step)
+        both evaluate the road load here, so they cannot disagree on it.
 
         Parameters
         ----------
-        speed_m_s : array_like [m/s]
+        speed_m_s : float or array_like [m/s]
             Vehicle speed (>= 0).  For a per-step DP pass the step mean speed.
-        accel_m_s2 : array_like [m/s²]
+        accel_m_s2 : float or array_like [m/s²]
             Vehicle acceleration.
-        grade_rad : array_like [rad], optional
-            Road grade, positive uphill; default 0.
+        grade_rad : float or array_like [rad], optional
+            Road grade, positive uphill; default 0.  The three arguments
+            broadcast together (numpy rules).
 
         Returns
         -------
-        ndarray [N]
-            Force the wheels must exert on the road (negative: braking needed).
+        numpy.float64 or ndarray [N]
+            Force the wheels must exert on the road (negative: braking
+            needed); a scalar when every argument is a scalar, else an array
+            of the broadcast shape.
 
         Notes
         -----
@@ -161,15 +170,45 @@ class Vehicle:
         return resist + weight * np.sin(grade) + self.mass_kg * accel
 
     def wheel_torque_nm(self, speed_m_s, accel_m_s2, grade_rad=0.0):
-        """Torque at the wheels (sum over driven wheels) [N·m]: ``F r_tyre``."""
+        """Torque at the wheels (sum over driven wheels) [N·m]: ``F r_tyre``.
+
+        Parameters
+        ----------
+        speed_m_s, accel_m_s2, grade_rad
+            As :meth:`road_load_force_n` [m/s, m/s², rad].
+
+        Returns
+        -------
+        numpy.float64 or ndarray [N·m]
+        """
         return self.road_load_force_n(speed_m_s, accel_m_s2, grade_rad) * self.tyre_radius_m
 
     def wheel_power_w(self, speed_m_s, accel_m_s2, grade_rad=0.0):
-        """Power at the wheels [W]: ``F v`` (negative when braking)."""
+        """Power at the wheels [W]: ``F v`` (negative when braking).
+
+        Parameters
+        ----------
+        speed_m_s, accel_m_s2, grade_rad
+            As :meth:`road_load_force_n` [m/s, m/s², rad].
+
+        Returns
+        -------
+        numpy.float64 or ndarray [W]
+        """
         return self.road_load_force_n(speed_m_s, accel_m_s2, grade_rad) * np.asarray(speed_m_s, dtype=float)
 
     def wheel_speed_rad_s(self, speed_m_s):
-        """Wheel angular speed [rad/s]: ``v / r_tyre``."""
+        """Wheel angular speed [rad/s]: ``v / r_tyre``.
+
+        Parameters
+        ----------
+        speed_m_s : float or array_like [m/s]
+            Vehicle speed.
+
+        Returns
+        -------
+        numpy.float64 or ndarray [rad/s]
+        """
         return np.asarray(speed_m_s, dtype=float) / self.tyre_radius_m
 
     def output_shaft_speed_rad_s(self, speed_m_s):

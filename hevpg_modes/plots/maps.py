@@ -12,12 +12,11 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from ..constants import RPM
-from ._files import save_figure
-
 from ..components.engine import Engine
 from ..components.motor import MotorGenerator
+from ..constants import RPM
 from ..cycles import DriveCycle, load_cycle
+from ._files import save_figure
 
 __all__ = ["plot_engine_map", "plot_motor_map", "plot_cycle", "write_component_plots"]
 

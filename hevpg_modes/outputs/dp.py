@@ -1,0 +1,43 @@
+"""Files of one DP run (``hevpg dp --out``): the per-step CSV, the totals as JSON, plots."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+__all__ = ["write_dp_outputs"]
+
+
+def write_dp_outputs(result, folder, powertrain, stem: str, plots: bool = True) -> list[Path]:
+    """Write a DP run's per-step frame (the policy ``hevpg simulate`` reads), totals and plots.
+
+    Parameters
+    ----------
+    result : hevpg_modes.dp.DPResult
+        The run (``frame`` and ``totals`` are written).
+    folder : path-like
+        Output folder (created if needed).
+    powertrain : Powertrain
+        Vehicle whose engine map is drawn under the engine operating points.
+    stem : str
+        File-name stem, e.g. ``dp_2PG-1_us06_sustain``.
+    plots : bool
+        Also write the timeline and engine-point PNGs (default True).
+
+    Returns
+    -------
+    list of pathlib.Path
+        ``<stem>.csv``, ``<stem>.json``, then the plots.
+    """
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    frame_csv = folder / f"{stem}.csv"
+    result.frame.to_csv(frame_csv, index=False)
+    totals_json = folder / f"{stem}.json"
+    totals_json.write_text(json.dumps(result.totals, indent=2, default=float))
+    written = [frame_csv, totals_json]
+    if plots:
+        from ..plots.dp_plots import plot_dp_result
+
+        written += plot_dp_result(result, folder, powertrain)
+    return written
