@@ -38,3 +38,18 @@ def test_dp_on_a_short_cycle_writes_plots(tmp_path):
     assert float(fuel.group(2)) == pytest.approx(2.03, abs=0.01)  # first 120 s of US06
     pngs = sorted(p.name for p in tmp_path.glob("*.png"))
     assert len(pngs) == 2 and all((tmp_path / p).stat().st_size > 0 for p in pngs)
+
+
+def test_find_designs_reaches_the_prius_layout():
+    out = run_example("find_designs.py")
+    assert re.search(r"^([1-9][0-9]*) designs$", out, re.M), out
+    assert "e=C1 mg1=S1 mg2=R1 out=R1 | clutches C1-gnd" in out
+    assert "input split" in out and "2EV" in out
+
+
+def test_simulation_tracks_the_short_cycle():
+    out = run_example("simulate_short_cycle.py")
+    values = dict(re.findall(r"^(\w+): ([-0-9.]+)$", out, re.M))
+    assert float(values["speed_rms_kmh"]) < 2.0, out
+    assert float(values["total_fuel_g"]) > 0
+    assert float(values["total_fuel_g"]) == pytest.approx(float(values["dp_total_fuel_g"]), rel=0.2)

@@ -1,0 +1,30 @@
+"""Forward closed-loop simulation of the Prius-like layout on the first 60 s of US06.
+
+The DP computes the policy; the simulation drives it through the driver,
+supervisor, clutches and gearbox dynamics, and reports how closely the
+vehicle tracked the cycle and how much fuel it used.
+
+Usage: python examples/simulate_short_cycle.py
+"""
+
+from pathlib import Path
+
+from hevpg_modes.cycles import DriveCycle, load_cycle
+from hevpg_modes.simulation import run_simulation
+from hevpg_modes.topology import load_topology
+
+
+def main() -> None:
+    us06 = load_cycle("us06")
+    keep = us06.time_s <= us06.time_s[0] + 60.0
+    cycle = DriveCycle("us06_60s", us06.time_s[keep], us06.speed_m_s[keep])
+    topology = load_topology(Path(__file__).with_name("prius_like.yaml"))
+
+    sim, dp = run_simulation(topology, cycle, policy="dp", supervisor="table")
+    summary = sim.summary
+    for key in ("speed_rms_kmh", "total_fuel_g", "dp_total_fuel_g", "soc_final"):
+        print(f"{key}: {summary[key]:.3f}")
+
+
+if __name__ == "__main__":
+    main()
