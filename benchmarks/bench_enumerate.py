@@ -29,7 +29,9 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from hevpg_modes import enumerate as en
+from hevpg_modes import enumeration as en
+from hevpg_modes import layouts
+from hevpg_modes.outputs.enumeration import ResultWriter
 
 
 def _cpu() -> float:
@@ -44,9 +46,9 @@ class _Budget(Exception):
 
 def run_case(label: str, spec: en.EnumerationSpec, workers: int, out: Path | None = None, budget: float | None = None):
     """Run one complete enumeration; returns a dict of timings and the summary."""
-    writer = en.ResultWriter(out, spec) if out else None
+    writer = ResultWriter(out, spec) if out else None
     resumed = len(writer.done) if writer else 0
-    total_layouts = len(en.unique_layouts(spec.n_pgs, spec.share, spec.links))
+    total_layouts = len(layouts.unique_layouts(spec.n_pgs, spec.share, spec.links))
     done = {"layouts": resumed}
     t0, c0 = time.perf_counter(), _cpu()
 
@@ -72,9 +74,9 @@ def run_case(label: str, spec: en.EnumerationSpec, workers: int, out: Path | Non
     if stopped:
         layouts_done = done["layouts"] - resumed
         states_per_layout = len(
-            en.reachable_states(
-                en.unique_layouts(spec.n_pgs, spec.share)[0].base_labels(),
-                en.clutch_candidates(en.unique_layouts(spec.n_pgs, spec.share)[0]),
+            layouts.reachable_states(
+                layouts.unique_layouts(spec.n_pgs, spec.share)[0].base_labels(),
+                layouts.clutch_candidates(layouts.unique_layouts(spec.n_pgs, spec.share)[0]),
                 spec.n_pgs,
                 spec.max_clutches,
             )

@@ -1,55 +1,52 @@
 """Mode classification: locked/coupled components, dof, screening, the 14 mode types.
 
-Implements ``MODE_TYPES.md`` (one consistent reading of the thesis's section
+Implements docs/modes.md (one consistent reading of the thesis's section
 3.1.10, which is printed with contradictions).  Every rank and zero test is
-exact (sympy Rationals).  For each useful clutch state the module also
-derives the *control freedom* -- which speeds and torques remain free once
-the cycle fixes the output speed and torque -- as float matrices the DP
-evaluates fast (:class:`ControlRelations`).
+exact; the rules themselves are :func:`hevpg_modes.modes.judge_state`, shared
+with the fast integer path of the enumeration.  For each useful clutch state
+the module also derives the *control freedom* -- which speeds and torques
+remain free once the cycle fixes the output speed and torque -- as float
+matrices the DP evaluates fast (:class:`ControlRelations`).
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from itertools import combinations
-from typing import Iterable, Sequence
 
 import numpy as np
 import sympy as sp
 
-from .dynamics import Kinematics, a_star_static, kinematics
-from .topology import ACTUATORS, COMPONENTS, Topology
+from .constants import COMPONENTS, ENG
+from .dynamics import a_star_static, kinematics
+from .exact_linalg import echelon_key, pair_rank, rank, rational_to_int_matrix, rational_to_int_row
+from .modes import INFEASIBLE, MODE_TYPE_NAMES, REDUNDANT, USEFUL, judge_state
+from .state_keys import choose_controls
+from .topology import Topology
 
-#: Mode type id -> name (MODE_TYPES.md).
-MODE_TYPE_NAMES: dict[int, str] = {
-    1: "2EV",
-    2: "fixed gear, engine + 1 MG",
-    3: "input split",
-    4: "1EV",
-    5: "compound split",
-    6: "fixed engine gear, 2 MGs free",
-    7: "parallel with EVT, engine + 1 MG",
-    8: "series",
-    9: "fixed gear, engine + 2 MGs",
-    10: "EVT, MGs in series",
-    11: "EV, 2 DoF",
-    12: "output split",
-    13: "compound split, 3 DoF",
-    14: "engine only",
-}
-
-USEFUL, INFEASIBLE, REDUNDANT = "useful", "infeasible", "redundant"
-_IDX = {c: i for i, c in enumerate(COMPONENTS)}
-
-
-def _rank(rows: Sequence[sp.Matrix]) -> int:
-    if not rows:
-        return 0
-    return sp.Matrix.vstack(*rows).rank()
+__all__ = [
+    "MODE_TYPE_NAMES",
+    "USEFUL",
+    "INFEASIBLE",
+    "REDUNDANT",
+    "ControlRelations",
+    "control_relations",
+    "StateClass",
+    "classify_state",
+    "TopologyClasses",
+    "all_states",
+    "classify_topology",
+]
 
 
 def _is_zero_row(row: sp.Matrix) -> bool:
     return all(v == 0 for v in row)
+
+
+def _int_rows(K: sp.Matrix) -> list[tuple[int, ...]]:
+    """Component rows of ``K`` as primitive integer vectors (ranks and zero tests only)."""
+    return [rational_to_int_row(K[i, :]) for i in range(K.rows)]
 
 
 @dataclass(frozen=True)
@@ -105,11 +102,7 @@ def _to_float(matrix: sp.Matrix) -> np.ndarray:
 
 
 def control_relations(
-    K: sp.Matrix,
-    active: Sequence[bool],
-    locked: Sequence[bool],
-    held_speed: Sequence[str] = (),
-    zero_torque: Sequence[str] = (),
+    K: sp.Matrix, active: Sequence[bool], locked: Sequence[bool], hold_engine: bool = False
 ) -> ControlRelations | None:
     """Derive the control freedom of an operating mode from ``K``.
 
@@ -119,11 +112,9 @@ def control_relations(
         Component speed rows (4 x n_free).
     active, locked : sequence of bool
         Per component (order :data:`COMPONENTS`).
-    held_speed : sequence of str
-        Components additionally held at zero speed (an engine that is off and
-        stopped).  Applied only where the kinematics leave that speed free.
-    zero_torque : sequence of str
-        Components forced to zero torque (an engine that is off).
+    hold_engine : bool
+        The engine-off operating mode: engine torque zero, and the engine
+        held at zero speed where the kinematics leave that speed free.
 
     Returns
     -------
@@ -132,78 +123,38 @@ def control_relations(
 
     Notes
     -----
-    Free speeds: the output speed first, then engine, mg1, mg2 added while
-    they raise the rank of the active rows.  Free torques: the lossless
-    quasi-static balance ``Σ_x y_x V_x = 0`` over the active components
-    (``y_out = -T_out``, ``y_a = T_a``), with ``T_out`` first, then engine,
-    mg1, mg2 chosen as coordinates of its solution space.
+    Which speeds and torques are free is decided by
+    :func:`hevpg_modes.state_keys.choose_controls` (the one search, on
+    integer rows); this function builds the exact maps of that choice.
     """
-    K_torque = K
-    torque_active = tuple(bool(a) and not bool(l) for a, l in zip(active, locked))
-    for comp in held_speed:
-        row = K[_IDX[comp], :]
-        if _is_zero_row(row) or _rank([K[0, :], row]) < 2:
-            # Already still, or tied to the output: it cannot be stopped while
-            # the vehicle moves, so it spins (unfuelled) at its kinematic speed.
-            continue
-        # Stopped by control (e.g. MG1 holding the engine at rest), not by a
-        # brake: the speeds lose a direction, the torque balance does not.
-        K = K * sp.Matrix.hstack(*row.nullspace())
-    n_free = K.shape[1]
-    locked = tuple(_is_zero_row(K[i, :]) for i in range(4))
-    active = tuple(a and not l for a, l in zip(torque_active, locked))
-    if locked[0] or not torque_active[0]:
+    choice = choose_controls(_int_rows(K), active, locked, hold_engine)
+    if choice is None:
         return None
-    speed_idx = [i for i in range(4) if active[i]]
-    # --- speeds
-    chosen = [0]
-    for i in speed_idx[1:]:
-        if _rank([K[j, :] for j in chosen + [i]]) > len(chosen):
-            chosen.append(i)
-    B = sp.Matrix.vstack(*[K[j, :] for j in chosen])  # full row rank
-    speed = sp.zeros(4, len(chosen))
+    Ks = K
+    if choice.engine_held:
+        # stopped by control (e.g. MG1 holding the engine at rest), not by a
+        # brake: the speeds lose a direction, the torque balance does not
+        Ks = K * sp.Matrix.hstack(*K[ENG, :].nullspace())
+    B = sp.Matrix.vstack(*[Ks[j, :] for j in choice.speed_rows])  # full row rank
+    speed = sp.zeros(4, len(choice.speed_rows))
     for i in range(4):
-        row = K[i, :]
-        if locked[i]:
+        if choice.locked[i]:
             continue
         # row = c B  ->  Bᵀ cᵀ = rowᵀ
         try:
-            sol, params = (B.T).gauss_jordan_solve(row.T)
+            sol, params = (B.T).gauss_jordan_solve(Ks[i, :].T)
             if params.shape[0]:
                 sol = sol.subs({p: 0 for p in params})
             speed[i, :] = sol.T
         except ValueError:
-            speed[i, :] = sp.Matrix([[sp.nan] * len(chosen)])  # idle, speed not fixed
-    act_idx = [i for i in range(4) if torque_active[i]]
-    K = K_torque
-    # --- torques: Σ y_x V_x = 0 over active x
-    V = sp.Matrix.hstack(*[K[i, :].T for i in act_idx])  # n_free x a
-    Z_list = V.nullspace()
-    if not Z_list:
-        return None
-    Z = sp.Matrix.hstack(*Z_list)  # a x m
-    forced = [act_idx.index(_IDX[c]) for c in zero_torque if _IDX[c] in act_idx]
-    if forced:
-        # restrict to y with the forced coordinates zero
-        sub = Z.extract(forced, list(range(Z.shape[1])))
-        basis = sub.nullspace()
-        if not basis:
-            return None
-        Z = Z * sp.Matrix.hstack(*basis)
+            speed[i, :] = sp.Matrix([[sp.nan] * len(choice.speed_rows)])  # idle, speed not fixed
+    act_idx = list(choice.torque_rows)
+    # Σ y_x V_x = 0 over the torque-active x, y_engine = 0 when it is off
+    Z = sp.Matrix.hstack(*sp.Matrix.hstack(*[K[i, :].T for i in act_idx]).nullspace())
+    if hold_engine and ENG in act_idx:
+        Z = Z * sp.Matrix.hstack(*Z.extract([act_idx.index(ENG)], list(range(Z.shape[1]))).nullspace())
     m = Z.shape[1]
-    coords = []
-    if Z[0, :].is_zero_matrix:
-        return None  # output torque forced to zero: the output cannot be driven
-    coords.append(0)
-    for pos in range(1, len(act_idx)):
-        if len(coords) == m:
-            break
-        if Z.extract(coords + [pos], list(range(m))).rank() > len(coords):
-            coords.append(pos)
-    if len(coords) < m:
-        return None
-    Zs = Z.extract(coords, list(range(m)))
-    Y = Z * Zs.inv()  # y = Y y_coords
+    Y = Z * Z.extract(list(choice.torque_coords), list(range(m))).inv()  # y = Y y_coords
     # y_out = -T_out: flip the sign of the output row and the output column
     torque = sp.zeros(4, m)
     for r, i in enumerate(act_idx):
@@ -214,15 +165,11 @@ def control_relations(
             if c == 0:
                 value = -value
             torque[i, c] = value
-    free_speeds = tuple(COMPONENTS[j] for j in chosen[1:])
-    free_torques = tuple(COMPONENTS[act_idx[p]] for p in coords[1:])
-    forced_idx = {_IDX[c] for c in zero_torque}
-    active = tuple(a and i not in forced_idx for i, a in enumerate(active))
     return ControlRelations(
-        free_speeds=free_speeds,
-        free_torques=free_torques,
-        active=active,
-        locked=locked,
+        free_speeds=choice.free_speeds,
+        free_torques=choice.free_torques,
+        active=choice.active,
+        locked=choice.locked,
         speed_matrix_exact=speed,
         torque_matrix_exact=torque,
         speed_matrix=_to_float(speed),
@@ -241,7 +188,7 @@ class StateClass:
     dof : int
         Independent speeds of the active components, the output included.
     locked, coupled, active : dict[str, bool]
-        Per component (MODE_TYPES.md).
+        Per component (docs/modes.md).
     series_pair : tuple of str or None
         ``("engine", mg)`` when the engine drives a generator in series.
     fixed_ratios : dict[str, sympy.Rational]
@@ -297,146 +244,67 @@ class StateClass:
 
 def _signature(K: sp.Matrix, A_star: sp.Matrix) -> tuple:
     """Kinematics up to a change of basis (column space of K) and static A*."""
-    if K.shape[1] == 0:
-        space = ()
-    else:
-        rref, pivots = K.T.rref()
-        space = tuple(tuple(rref[i, :]) for i in range(len(pivots)))
+    space = echelon_key(rational_to_int_matrix(K.tolist())) if K.shape[1] else ()
     return space, tuple(A_star)
 
 
-def _mode_type(engine_off: bool, engine_coupled: bool, mgs_coupled: list[str], series: bool, dof: int, r) -> int | None:
-    n_mg = len(mgs_coupled)
-    if engine_off and not series:
-        if n_mg == 1:
-            return 4
-        if n_mg == 2 and dof == 1:
-            return 1
-        if n_mg == 2 and dof == 2:
-            return 11
-        return None
-    if series:
-        return 8 if n_mg == 1 else None
-    if engine_coupled and n_mg == 0 and dof == 1:
-        return 14
-    if engine_coupled and n_mg == 1 and dof == 1:
-        return 2
-    if engine_coupled and n_mg == 2 and dof == 1:
-        return 9
-    if dof == 2 and engine_coupled and n_mg == 2 and r("engine", "output") == 1:
-        return 6
-    if dof == 2 and engine_coupled and n_mg == 1:
-        return 7
-    if dof == 2 and engine_coupled and n_mg == 2:
-        if r("mg1", "mg2") == 1:
-            return 10
-        if any(r(mg, "output") == 1 for mg in ("mg1", "mg2")):
-            return 3
-        if any(r(mg, "engine") == 1 for mg in ("mg1", "mg2")):
-            return 12
-        return 5
-    if dof == 3 and engine_coupled and n_mg == 2:
-        return 13
-    return None
-
-
-def _quantities(kin: Kinematics) -> dict:
-    K = kin.K
-    A_star = a_star_static(kin)
-    V = {c: K[i, :] for i, c in enumerate(COMPONENTS)}
-    locked = {c: _is_zero_row(V[c]) for c in COMPONENTS}
-    coupled = {c: (not locked[c]) and A_star[0, i] != 0 for i, c in enumerate(COMPONENTS)}
-    coupled["output"] = not locked["output"]
-
-    def r(x, y):
-        return _rank([V[x], V[y]])
-
-    series = None
-    if not locked["engine"] and not coupled["engine"]:
-        for mg in ("mg1", "mg2"):
-            if not locked[mg] and not coupled[mg] and r("engine", mg) == 1:
-                series = ("engine", mg)
-                break
-    active = {c: c == "output" or (c in ACTUATORS and coupled[c]) for c in COMPONENTS}
-    if series:
-        for c in series:
-            active[c] = True
-    dof = _rank([V[c] for c in COMPONENTS if active[c]])
+def _fixed_ratios(K: sp.Matrix, V: list, locked: Sequence[bool]) -> dict:
+    """``"x/y"`` -> ratio ``ω_x / ω_y`` of the unlocked pairs with ``r_xy = 1``."""
     fixed = {}
-    for x, y in combinations(COMPONENTS, 2):
-        if not locked[x] and not locked[y] and r(x, y) == 1 and kin.K.shape[1]:
-            # ratio ω_x / ω_y, from any nonzero entry
-            j = next(j for j in range(K.shape[1]) if V[y][j] != 0)
-            fixed[f"{x}/{y}"] = sp.nsimplify(V[x][j] / V[y][j])
-    return dict(K=K, A_star=A_star, locked=locked, coupled=coupled, series=series, active=active, dof=dof, r=r, fixed=fixed)
+    for (i, x), (j, y) in combinations(enumerate(COMPONENTS), 2):
+        if not locked[i] and not locked[j] and pair_rank(V[i], V[j]) == 1 and K.shape[1]:
+            col = next(c for c in range(K.shape[1]) if K[j, c] != 0)  # ratio from any nonzero entry
+            fixed[f"{x}/{y}"] = sp.nsimplify(K[i, col] / K[j, col])
+    return fixed
 
 
 def classify_state(topology: Topology, clutches: Iterable[str] = ()) -> StateClass:
     """Classify one clutch state, before redundancy screening.
 
-    The state is ``infeasible`` (vehicle locked, no actuator coupled, or
-    dof > 3) or else ``useful`` with a mode type; redundancy needs the other
-    states and is decided by :func:`classify_topology`.
+    Parameters
+    ----------
+    topology : Topology
+    clutches : iterable of str
+        Engaged clutches.
+
+    Returns
+    -------
+    StateClass
+        ``infeasible`` (vehicle locked, no actuator coupled, or dof > 3) or
+        else ``useful`` with a mode type; redundancy needs the other states
+        and is decided by :func:`classify_topology`.
     """
     kin = kinematics(topology, clutches)
-    q = _quantities(kin)
-    clutches = tuple(sorted(set(clutches)))
-    locked, coupled, active, series, dof = q["locked"], q["coupled"], q["active"], q["series"], q["dof"]
-    mgs_coupled = [m for m in ("mg1", "mg2") if coupled[m]]
-    reason = ""
-    if locked["output"]:
-        reason = "vehicle locked (V_out = 0)"
-    elif not any(coupled[a] for a in ACTUATORS):
-        reason = "no actuator coupled to the output"
-    elif dof > 3:
-        reason = f"dof = {dof} > 3"
+    K = kin.K
+    A_star = a_star_static(kin)
+    V = _int_rows(K)
+    locked = tuple(not any(v) for v in V)
+    coupled = tuple(not locked[i] and (i == 0 or A_star[0, i] != 0) for i in range(4))
+    verdict = judge_state(locked, coupled, lambda i, j: pair_rank(V[i], V[j]), lambda idx: rank([V[i] for i in idx]))
     common = dict(
-        clutches=clutches,
-        dof=dof,
-        locked=locked,
-        coupled=coupled,
-        active=active,
-        series_pair=series,
-        fixed_ratios=q["fixed"],
-        K=q["K"],
-        A_star=q["A_star"],
+        clutches=tuple(sorted(set(clutches))),
+        dof=verdict.dof,
+        locked=dict(zip(COMPONENTS, locked)),
+        coupled=dict(zip(COMPONENTS, coupled)),
+        active=dict(zip(COMPONENTS, verdict.active)),
+        series_pair=("engine", verdict.series_mg) if verdict.series_mg else None,
+        fixed_ratios=_fixed_ratios(K, V, locked),
+        K=K,
+        A_star=A_star,
+        status=verdict.status,
+        reason=verdict.reason,
+        mode_type=verdict.mode_type,
+        mode_name=verdict.mode_name,
     )
-    if reason:
-        return StateClass(status=INFEASIBLE, reason=reason, mode_type=None, mode_name=None, **common)
-    engine_off = locked["engine"] or (not coupled["engine"] and series is None)
-    mode = _mode_type(engine_off, coupled["engine"], mgs_coupled, series is not None, dof, q["r"])
-    active_flags = [active[c] for c in COMPONENTS]
-    locked_flags = [locked[c] for c in COMPONENTS]
-    controls = control_relations(q["K"], active_flags, locked_flags)
+    if verdict.status != USEFUL:
+        return StateClass(**common)
+    controls = control_relations(K, verdict.active, locked)
     off_controls, off_type = None, None
-    if not engine_off:
-        off_controls = control_relations(q["K"], active_flags, locked_flags, held_speed=("engine",), zero_torque=("engine",))
+    if not verdict.engine_off:
+        off_controls = control_relations(K, verdict.active, locked, hold_engine=True)
         if off_controls is not None:
-            off_type = _engine_off_type(off_controls)
-    return StateClass(
-        status=USEFUL,
-        reason="",
-        mode_type=mode,
-        mode_name=MODE_TYPE_NAMES.get(mode) if mode else "unclassified",
-        controls=controls,
-        engine_off_controls=off_controls,
-        engine_off_type=off_type,
-        **common,
-    )
-
-
-def _engine_off_type(rel: ControlRelations) -> int | None:
-    """Mode type of an engine-off operating mode: which MGs can still drive the output."""
-    T = rel.torque_matrix_exact
-    S = rel.speed_matrix_exact
-    mgs = [m for m in ("mg1", "mg2") if rel.active[_IDX[m]] and not T[_IDX[m], :].is_zero_matrix]
-    mgs = [m for m in mgs if not S[_IDX[m], :].is_zero_matrix]
-    dof = 1 + len(rel.free_speeds)
-    if len(mgs) == 1:
-        return 4
-    if len(mgs) == 2:
-        return 1 if dof == 1 else 11
-    return None
+            off_type = choose_controls(V, verdict.active, locked, hold_engine=True).engine_off_type()
+    return StateClass(controls=controls, engine_off_controls=off_controls, engine_off_type=off_type, **common)
 
 
 @dataclass(frozen=True)
@@ -500,7 +368,7 @@ def classify_topology(topology: Topology) -> TopologyClasses:
     the same component kinematics (``K`` up to a change of basis) and the same
     static ``A*``; the one with fewest clutches is kept.  Among states of the
     same size with the same kinematics, the first by name is kept (a
-    departure from the literal rule of MODE_TYPES.md, documented in
+    departure from the literal rule of docs/modes.md, documented in
     docs/modes.md).
     """
     raw = [classify_state(topology, s) for s in all_states(topology)]
@@ -511,7 +379,7 @@ def classify_topology(topology: Topology) -> TopologyClasses:
             sig = _signature(s.K, s.A_star)
             first = kept.get(sig)
             if first is not None:
-                # MODE_TYPES.md says "fewer clutches"; two states of the same
+                # docs/modes.md says "fewer clutches"; two states of the same
                 # size with the same kinematics are the same state too (e.g.
                 # {S1-S2, S1-R2} and {S1-S2, S2-R2} both lock PG2 to S1), so
                 # the first in (size, name) order is kept.

@@ -13,33 +13,33 @@ import pandas as pd
 import pytest
 import sympy as sp
 
-from hevpg_modes import enumerate as en
+from hevpg_modes import designs as design_rules
+from hevpg_modes import enumeration
+from hevpg_modes import layouts as lay
 from hevpg_modes.classify import USEFUL, classify_state, classify_topology
 from hevpg_modes.cli import main
 from hevpg_modes.dynamics import kinematics
-from hevpg_modes.exact_kinematics import (
-    _to_int_row,
-    classify_key,
-    column_space_key,
-    node_speed_rows,
-    rank,
-)
+from hevpg_modes.errors import EnumerationError
+from hevpg_modes.exact_linalg import rank
+from hevpg_modes.exact_linalg import to_int_row as _to_int_row
+from hevpg_modes.outputs import enumeration as enumeration_files
+from hevpg_modes.state_keys import classify_key, column_space_key, node_speed_rows
 from hevpg_modes.topology import load_topology, make_topology
 
 
 @pytest.fixture(scope="module")
 def result_1pg():
-    return en.run_enumeration(en.make_spec(1, mg2_on_output=True))
+    return enumeration.run_enumeration(enumeration.make_spec(1, mg2_on_output=True))
 
 
 @pytest.fixture(scope="module")
 def result_2pg():
-    return en.run_enumeration(en.make_spec(2))
+    return enumeration.run_enumeration(enumeration.make_spec(2))
 
 
 @pytest.fixture(scope="module")
 def result_2pg_mg2():
-    return en.run_enumeration(en.make_spec(2, mg2_on_output=True))
+    return enumeration.run_enumeration(enumeration.make_spec(2, mg2_on_output=True))
 
 
 # ---------------------------------------------------------------------------
@@ -60,7 +60,7 @@ def result_2pg_mg2():
     ids=["1PG-mg2", "1PG-either", "2PG", "3PG", "2PG-mg2", "3PG-mg2"],
 )
 def test_labelled_layout_counts(n, share, expected):
-    layouts = en.labelled_layouts(n, share)
+    layouts = lay.labelled_layouts(n, share)
     assert len(layouts) == expected
     assert len(set(layouts)) == expected
     formula = perm(3 * n, 4) if share == "none" else perm(3 * n, 3) * (2 if share == "either" else 1)
@@ -89,7 +89,7 @@ def _burnside(n: int, share: str) -> int:
     ids=["1PG-mg2", "1PG-either", "2PG", "2PG-mg2", "3PG", "3PG-mg2"],
 )
 def test_unique_layout_counts(n, share, expected):
-    assert len(en.unique_layouts(n, share)) == expected == _burnside(n, share)
+    assert len(lay.unique_layouts(n, share)) == expected == _burnside(n, share)
 
 
 def _orbits_brute_force(layouts):
@@ -99,7 +99,7 @@ def _orbits_brute_force(layouts):
     for l in layouts:
         if l in seen:
             continue
-        orbit = {en._relabel(l, p) for p in permutations(range(l.n_pgs))}
+        orbit = {lay._relabel(l, p) for p in permutations(range(l.n_pgs))}
         assert orbit <= set(index)
         seen |= orbit
         classes.append(frozenset(orbit))
@@ -112,32 +112,32 @@ def _orbits_brute_force(layouts):
     ids=["1PG", "2PG", "2PG-mg2", "2PG-mg2-1link", "3PG-mg2"],
 )
 def test_isomorphism_dedup_agrees_with_brute_force(n, share, links):
-    layouts = en.labelled_layouts(n, share, links)
+    layouts = lay.labelled_layouts(n, share, links)
     brute = _orbits_brute_force(layouts)
-    nx_classes = {frozenset(c) for c in en.layout_classes_networkx(layouts)}
+    nx_classes = {frozenset(c) for c in lay.layout_classes_networkx(layouts)}
     canonical: dict = {}
     for l in layouts:
-        canonical.setdefault(en.canonical_layout(l), set()).add(l)
+        canonical.setdefault(lay.canonical_layout(l), set()).add(l)
     assert nx_classes == brute
     assert {frozenset(c) for c in canonical.values()} == brute
 
 
 @pytest.mark.slow
 def test_isomorphism_dedup_3pg_full():
-    layouts = en.labelled_layouts(3, "none")
+    layouts = lay.labelled_layouts(3, "none")
     brute = _orbits_brute_force(layouts)
-    assert {frozenset(c) for c in en.layout_classes_networkx(layouts)} == brute
+    assert {frozenset(c) for c in lay.layout_classes_networkx(layouts)} == brute
     assert len(brute) == 504
 
 
 def test_links_layouts():
     # one link between two PGs: 9 node pairs, 5 shafts, P(5, 4) placements
-    assert len(en.valid_link_sets(2, 1)) == 9
-    assert len(en.labelled_layouts(2, "none", 1)) == 9 * perm(5, 4)
+    assert len(lay.valid_link_sets(2, 1)) == 9
+    assert len(lay.labelled_layouts(2, "none", 1)) == 9 * perm(5, 4)
     # two links must form a matching between the gears (else a gear is locked)
-    assert len(en.valid_link_sets(2, 2)) == 18
-    with pytest.raises(en.EnumerationError, match="--links needs --pgs 2"):
-        en.labelled_layouts(1, "mg2", 1)
+    assert len(lay.valid_link_sets(2, 2)) == 18
+    with pytest.raises(EnumerationError, match="--links needs --pgs 2"):
+        lay.labelled_layouts(1, "mg2", 1)
 
 
 # ---------------------------------------------------------------------------
@@ -148,10 +148,10 @@ def test_links_layouts():
 @pytest.mark.parametrize("n, expected", [(1, 3), (2, 16), (3, 38)], ids=["1PG", "2PG", "3PG"])
 def test_candidate_count_thesis_eq_3_10(n, expected):
     # C(3n,2) node pairs + 3n brakes - 2n redundant lock-ups - 1 output brake
-    assert comb(3 * n, 2) + 3 * n - 2 * n - 1 == expected == en.candidate_count_formula(n)
+    assert comb(3 * n, 2) + 3 * n - 2 * n - 1 == expected == lay.candidate_count_formula(n)
     share = "mg2" if n == 1 else "none"
-    for layout in en.labelled_layouts(n, share):
-        cands = en.clutch_candidates(layout)
+    for layout in lay.labelled_layouts(n, share):
+        cands = lay.clutch_candidates(layout)
         assert len(cands) == expected
         ground = 3 * n
         assert (layout.output, ground) not in cands  # grounding the output is useless
@@ -184,8 +184,8 @@ def _closed(lab, n):
 
 def test_states_are_all_closed_partitions_2pg():
     n, ground = 2, 6
-    layout = en.Layout(2, output=1, engine=0, mg1=3, mg2=4)
-    states = en.reachable_states(layout.base_labels(), en.clutch_candidates(layout), n)
+    layout = lay.Layout(2, output=1, engine=0, mg1=3, mg2=4)
+    states = lay.reachable_states(layout.base_labels(), lay.clutch_candidates(layout), n)
     found = {lab for lab, _ in states}
     assert len(found) == len(states) == 198
     expected = set()
@@ -200,16 +200,16 @@ def test_states_are_all_closed_partitions_2pg():
 
 def test_smallest_clutch_sets_against_brute_force():
     n = 2
-    layout = en.Layout(2, output=2, engine=4, mg1=0, mg2=5)
-    cands = en.clutch_candidates(layout)
-    states = en.reachable_states(layout.base_labels(), cands, n)
+    layout = lay.Layout(2, output=2, engine=4, mg1=0, mg2=5)
+    cands = lay.clutch_candidates(layout)
+    states = lay.reachable_states(layout.base_labels(), cands, n)
     best: dict = {}
     base = layout.base_labels()
     for k in range(len(cands) + 1):
         for subset in combinations(range(len(cands)), k):
             lab = base
             for c in subset:
-                lab = en.join(lab, *cands[c], n)
+                lab = lay.join(lab, *cands[c], n)
             if lab not in best:  # combinations come by size, then lexicographically
                 best[lab] = subset
     assert dict(states) == best
@@ -218,8 +218,8 @@ def test_smallest_clutch_sets_against_brute_force():
 
 
 def test_max_clutches_bounds_the_states():
-    spec = en.make_spec(2, max_clutches=2)
-    r = en.classify_layout(spec, en.unique_layouts(2)[0])
+    spec = enumeration.make_spec(2, max_clutches=2)
+    r = enumeration.classify_layout(spec, lay.unique_layouts(2)[0])
     assert r.counts["states"] == 1 + 16 + 71
     assert all(count <= 2 for _, count, _ in r.rows)
 
@@ -273,9 +273,9 @@ def test_exact_path_agrees_on_random_states():
 
 
 def test_node_speed_rows_satisfy_willis():
-    layout = en.Layout(3, output=1, engine=2, mg1=0, mg2=4)
+    layout = lay.Layout(3, output=1, engine=2, mg1=0, mg2=4)
     ratios = ((13, 5), (2, 1), (263, 100))
-    states = en.reachable_states(layout.base_labels(), en.clutch_candidates(layout), 3, max_clutches=2)
+    states = lay.reachable_states(layout.base_labels(), lay.clutch_candidates(layout), 3, max_clutches=2)
     for lab, _ in states:
         rows = node_speed_rows(lab, ratios)
         f = len(rows[0])
@@ -300,7 +300,7 @@ def test_node_speed_rows_satisfy_willis():
 def _reclassify(spec, result, layout_result, labels):
     """classify_state on the Topology of a layout with the given clutch labels."""
     layout = layout_result.layout
-    cands = {en.candidate_name(c, layout.n_pgs): c for c in en.clutch_candidates(layout)}
+    cands = {lay.candidate_name(c, layout.n_pgs): c for c in lay.clutch_candidates(layout)}
     out = []
     for text in labels:
         names = [] if text == "none" else text.split("+")
@@ -346,11 +346,11 @@ def test_useful_states_reclassify_identically_2pg_all(result_2pg):
 
 @pytest.mark.slow
 def test_useful_states_reclassify_identically_3pg_sample():
-    spec = en.make_spec(3)
+    spec = enumeration.make_spec(3)
     rng = random.Random(3)
-    layouts = rng.sample(en.unique_layouts(3), 20)
+    layouts = rng.sample(lay.unique_layouts(3), 20)
     for layout in layouts:
-        r = en.classify_layout(spec, layout)
+        r = enumeration.classify_layout(spec, layout)
         rows = rng.sample(r.rows, min(40, len(r.rows)))
         for (text, count, kc), state in zip(rows, _reclassify(spec, None, r, [t for t, _, _ in rows])):
             assert state.status == USEFUL
@@ -360,9 +360,9 @@ def test_useful_states_reclassify_identically_3pg_sample():
 def test_redundancy_matches_classify_topology():
     """On a layout with a few candidate clutches, compare with the foundation's screening over subsets."""
     rng = random.Random(11)
-    spec = en.make_spec(2)
-    for layout in rng.sample(en.unique_layouts(2), 3):
-        cands = rng.sample(en.clutch_candidates(layout), 5)
+    spec = enumeration.make_spec(2)
+    for layout in rng.sample(lay.unique_layouts(2), 3):
+        cands = rng.sample(lay.clutch_candidates(layout), 5)
         cands = tuple(sorted(cands, key=lambda c: (c[1] == 6, c)))
         topo = layout.to_topology(cands, spec.ratios)
         classes = classify_topology(topo)
@@ -371,15 +371,15 @@ def test_redundancy_matches_classify_topology():
         for s in classes.useful():
             lab = layout.base_labels()
             for name in s.clutches:
-                a, b = next(c for c in cands if en.candidate_name(c, 2) == name)
-                lab = en.join(lab, a, b, 2)
+                a, b = next(c for c in cands if lay.candidate_name(c, 2) == name)
+                lab = lay.join(lab, a, b, 2)
             lib.setdefault(lab, set()).add(s.mode_type)
         mine = {}
-        for text, _, kc in en.classify_layout(spec, layout, candidates=cands).rows:
+        for text, _, kc in enumeration.classify_layout(spec, layout, candidates=cands).rows:
             lab = layout.base_labels()
             for name in ([] if text == "none" else text.split("+")):
-                a, b = next(c for c in cands if en.candidate_name(c, 2) == name)
-                lab = en.join(lab, a, b, 2)
+                a, b = next(c for c in cands if lay.candidate_name(c, 2) == name)
+                lab = lay.join(lab, a, b, 2)
             assert lab not in mine
             mine[lab] = {kc.mode_type}
         assert mine == lib
@@ -421,7 +421,7 @@ def test_prius_layout_reaches_input_split(result_1pg):
 
 def test_frame_and_table(result_2pg):
     frame = result_2pg.to_frame()
-    assert list(frame.columns) == en.ROW_COLUMNS
+    assert list(frame.columns) == enumeration.ROW_COLUMNS
     assert len(frame) == result_2pg.summary()["by_status"]["useful"]
     assert frame["mode_type"].dtype == "Int64"
     split = frame[(frame["mode_type"] == 3) & (frame["n_clutches"] <= 1)]
@@ -432,20 +432,20 @@ def test_frame_and_table(result_2pg):
 
 
 def test_executor_gives_identical_results(result_2pg_mg2):
-    spec = en.make_spec(2, mg2_on_output=True)
+    spec = enumeration.make_spec(2, mg2_on_output=True)
     serial = result_2pg_mg2
     with ThreadPoolExecutor(2) as ex:
-        threaded = en.run_enumeration(spec, executor=ex, chunk_size=7)
+        threaded = enumeration.run_enumeration(spec, executor=ex, chunk_size=7)
     assert serial.summary() == threaded.summary()
     pd.testing.assert_frame_equal(serial.to_frame(), threaded.to_frame())
 
 
 @pytest.mark.slow
 def test_process_pool_gives_identical_results():
-    spec = en.make_spec(2)
-    serial = en.run_enumeration(spec)
+    spec = enumeration.make_spec(2)
+    serial = enumeration.run_enumeration(spec)
     with ProcessPoolExecutor(2) as ex:
-        parallel = en.run_enumeration(spec, executor=ex)
+        parallel = enumeration.run_enumeration(spec, executor=ex)
     assert serial.summary() == parallel.summary()
     pd.testing.assert_frame_equal(serial.to_frame(), parallel.to_frame())
 
@@ -455,66 +455,66 @@ def test_generic_ratios_make_relabelling_a_symmetry(result_2pg_mg2):
     # reach the same types with the same clutch counts
     from collections import Counter
 
-    spec = en.make_spec(2, mg2_on_output=True)
+    spec = enumeration.make_spec(2, mg2_on_output=True)
     reps = {}
-    for layout in en.labelled_layouts(2, "mg2")[::3]:
-        rep = en.canonical_layout(layout)
+    for layout in lay.labelled_layouts(2, "mg2")[::3]:
+        rep = lay.canonical_layout(layout)
         if rep not in reps:
-            reps[rep] = Counter((kc.mode_type, c) for _, c, kc in en.classify_layout(spec, rep).rows)
-        mine = Counter((kc.mode_type, c) for _, c, kc in en.classify_layout(spec, layout).rows)
+            reps[rep] = Counter((kc.mode_type, c) for _, c, kc in enumeration.classify_layout(spec, rep).rows)
+        mine = Counter((kc.mode_type, c) for _, c, kc in enumeration.classify_layout(spec, layout).rows)
         assert mine == reps[rep], layout.label
     # and the counts do not depend on the values of distinct ratios
-    other = en.run_enumeration(en.make_spec(2, mg2_on_output=True, ratio="3.3,2.2")).summary()
+    other = enumeration.run_enumeration(enumeration.make_spec(2, mg2_on_output=True, ratio="3.3,2.2")).summary()
     assert other == result_2pg_mg2.summary()
 
 
 def test_equal_ratios_are_degenerate():
     # two gears joined sun-sun and ring-ring: with equal ratios their carriers
     # turn together (one lever), with distinct ratios a 4-shaft compound split
-    layout = en.Layout(2, output=0, engine=2, mg1=5, mg2=1)
+    layout = lay.Layout(2, output=0, engine=2, mg1=5, mg2=1)
     assert layout.label == "e=C1 mg1=C2 mg2=R1 out=S1"
-    generic = {t: kc for t, _, kc in en.classify_layout(en.make_spec(2), layout).rows}
-    equal = {t: kc for t, _, kc in en.classify_layout(en.make_spec(2, ratio=2.6), layout).rows}
+    generic = {t: kc for t, _, kc in enumeration.classify_layout(enumeration.make_spec(2), layout).rows}
+    equal = {t: kc for t, _, kc in enumeration.classify_layout(enumeration.make_spec(2, ratio=2.6), layout).rows}
     assert (generic["S1-S2+R1-R2"].dof, generic["S1-S2+R1-R2"].mode_type) == (2, 5)
     assert "S1-S2+R1-R2" not in equal  # same K as S1-S2 alone? no: as a state with fewer clutches
-    topo = layout.to_topology([(0, 3), (1, 4)], en.make_spec(2, ratio=2.6).ratios)
+    topo = layout.to_topology([(0, 3), (1, 4)], enumeration.make_spec(2, ratio=2.6).ratios)
     assert classify_state(topo, ["S1-S2", "R1-R2"]).fixed_ratios.get("engine/mg1") == 1
 
 
 def test_max_dof_makes_high_dof_states_infeasible(result_2pg_mg2):
     base = result_2pg_mg2.summary()
-    low = en.run_enumeration(en.make_spec(2, mg2_on_output=True, max_dof=1)).summary()
+    low = enumeration.run_enumeration(enumeration.make_spec(2, mg2_on_output=True, max_dof=1)).summary()
     assert low["states"] == base["states"]
     assert set(low["by_type"]) <= {"1", "2", "4", "9", "14"}
     assert low["by_status"]["infeasible"] > base["by_status"]["infeasible"]
 
 
 def test_ratio_option():
-    spec = en.make_spec(2, ratio="2.6,2.63")
+    spec = enumeration.make_spec(2, ratio="2.6,2.63")
     assert spec.ratios == ((13, 5), (263, 100))
-    assert en.make_spec(3, ratio=2).ratios == ((2, 1),) * 3
-    with pytest.raises(en.EnumerationError, match="ratio"):
-        en.make_spec(2, ratio="0.5")
-    with pytest.raises(en.EnumerationError, match="give one ratio or 2 ratios"):
-        en.make_spec(2, ratio="2,3,4")
+    assert enumeration.make_spec(3, ratio=2).ratios == ((2, 1),) * 3
+    with pytest.raises(EnumerationError, match="ratio"):
+        enumeration.make_spec(2, ratio="0.5")
+    with pytest.raises(EnumerationError, match="give one ratio or 2 ratios"):
+        enumeration.make_spec(2, ratio="2,3,4")
 
 
 def test_bad_requests():
-    with pytest.raises(en.EnumerationError, match="--mg2-on-output"):
-        en.make_spec(1)
-    with pytest.raises(en.EnumerationError, match="positive integer"):
-        en.make_spec(0)
-    with pytest.raises(en.EnumerationError, match="unknown mode type"):
-        en.parse_requirements("ev,warp-drive")
+    with pytest.raises(EnumerationError, match="--mg2-on-output"):
+        enumeration.make_spec(1)
+    with pytest.raises(EnumerationError, match="positive integer"):
+        enumeration.make_spec(0)
+    with pytest.raises(EnumerationError, match="unknown mode type"):
+        design_rules.parse_requirements("ev,warp-drive")
 
 
 def test_parse_requirements():
-    assert en.parse_requirements("ev,input-split,fixed-gear") == (
+    assert design_rules.parse_requirements("ev,input-split,fixed-gear") == (
         frozenset({1, 4, 11}),
         frozenset({3}),
         frozenset({2, 9, 14}),
     )
-    assert en.parse_requirements("4|1, input split, 9") == (frozenset({1, 4}), frozenset({3}), frozenset({9}))
+    assert design_rules.parse_requirements("4|1, input split, 9") == (frozenset({1, 4}), frozenset({3}), frozenset({9}))
 
 
 # ---------------------------------------------------------------------------
@@ -523,12 +523,12 @@ def test_parse_requirements():
 
 
 def test_designs_are_valid_topologies(tmp_path):
-    spec = en.make_spec(2, mg2_on_output=True)
-    designs = en.find_designs(spec, "ev,input-split,fixed-gear", max_clutches=3, limit_per_layout=1)
+    spec = enumeration.make_spec(2, mg2_on_output=True)
+    designs = enumeration.find_designs(spec, "ev,input-split,fixed-gear", max_clutches=3, limit_per_layout=1)
     assert designs
     assert all(len(d.clutches) <= 3 for d in designs)
-    paths = en.save_designs(designs[:4], tmp_path)
-    reqs = en.parse_requirements("ev,input-split,fixed-gear")
+    paths = enumeration_files.save_designs(designs[:4], tmp_path)
+    reqs = design_rules.parse_requirements("ev,input-split,fixed-gear")
     for path in paths:
         classes = classify_topology(load_topology(path))
         types = {s.mode_type for s in classes.useful()}
@@ -537,16 +537,16 @@ def test_designs_are_valid_topologies(tmp_path):
 
 def test_designs_minimal_clutches():
     # the Prius layout reaches EV (2EV with the engine held) and input split with one clutch
-    spec = en.make_spec(1, mg2_on_output=True)
-    designs = en.find_designs(spec, "2ev,input-split", max_clutches=2)
+    spec = enumeration.make_spec(1, mg2_on_output=True)
+    designs = enumeration.find_designs(spec, "2ev,input-split", max_clutches=2)
     prius = [d for d in designs if d.layout.label == "e=C1 mg1=S1 mg2=R1 out=R1"]
-    assert len(prius) == 1 and [en.candidate_name(c, 1) for c in prius[0].clutches] == ["C1-gnd"]
+    assert len(prius) == 1 and [lay.candidate_name(c, 1) for c in prius[0].clutches] == ["C1-gnd"]
 
 
 def test_designs_with_engine_off_modes():
     # with engine-off operation counted, the Prius layout needs no clutch for 1EV + input split
-    spec = en.make_spec(1, mg2_on_output=True)
-    designs = en.find_designs(spec, "1ev,input-split", max_clutches=1, engine_off=True)
+    spec = enumeration.make_spec(1, mg2_on_output=True)
+    designs = enumeration.find_designs(spec, "1ev,input-split", max_clutches=1, engine_off=True)
     prius = [d for d in designs if d.layout.label == "e=C1 mg1=S1 mg2=R1 out=R1"]
     assert len(prius) == 1 and prius[0].clutches == ()
     ev = prius[0].states[0]
@@ -554,13 +554,14 @@ def test_designs_with_engine_off_modes():
     topo = prius[0].to_topology()
     state = classify_topology(topo).state(())
     assert (state.mode_type, state.engine_off_type) == (3, 4)
-    assert en.find_designs(spec, "1ev,input-split", max_clutches=1) == [] or all(
-        d.layout.label != prius[0].layout.label or d.clutches for d in en.find_designs(spec, "1ev,input-split", 1)
+    assert enumeration.find_designs(spec, "1ev,input-split", max_clutches=1) == [] or all(
+        d.layout.label != prius[0].layout.label or d.clutches for d in enumeration.find_designs(spec, "1ev,input-split", 1)
     )
 
 
 def test_integer_linear_algebra_against_sympy():
-    from hevpg_modes.exact_kinematics import _det, nullspace
+    from hevpg_modes.exact_linalg import det as _det
+    from hevpg_modes.exact_linalg import nullspace
 
     rng = random.Random(5)
     for _ in range(200):
@@ -583,7 +584,7 @@ def test_integer_linear_algebra_against_sympy():
 
 
 def test_resume_after_interruption(tmp_path, result_2pg_mg2):
-    spec = en.make_spec(2, mg2_on_output=True)
+    spec = enumeration.make_spec(2, mg2_on_output=True)
     out = tmp_path / "rows.csv"
 
     class Stop(Exception):
@@ -597,11 +598,11 @@ def test_resume_after_interruption(tmp_path, result_2pg_mg2):
             raise Stop
 
     with pytest.raises(Stop):
-        en.run_enumeration(spec, writer=en.ResultWriter(out, spec), progress=stop_after_three, chunk_size=5)
+        enumeration.run_enumeration(spec, writer=enumeration_files.ResultWriter(out, spec), progress=stop_after_three, chunk_size=5)
     assert not out.exists() and (tmp_path / "rows.csv.partial").exists()
-    writer = en.ResultWriter(out, spec)
+    writer = enumeration_files.ResultWriter(out, spec)
     assert len(writer.done) == 15
-    resumed = en.run_enumeration(spec, writer=writer, chunk_size=5)
+    resumed = enumeration.run_enumeration(spec, writer=writer, chunk_size=5)
     full = result_2pg_mg2
     assert resumed.summary() == full.summary()
     assert not (tmp_path / "rows.csv.partial").exists()
@@ -609,8 +610,8 @@ def test_resume_after_interruption(tmp_path, result_2pg_mg2):
     # another request cannot resume this folder
     (tmp_path / "rows.csv.partial").mkdir()
     (tmp_path / "rows.csv.partial" / "spec.json").write_text(json.dumps({"other": 1}))
-    with pytest.raises(en.EnumerationError, match="another request"):
-        en.ResultWriter(out, spec)
+    with pytest.raises(EnumerationError, match="another request"):
+        enumeration_files.ResultWriter(out, spec)
 
 
 def _write_csv(frame, path):
@@ -619,11 +620,11 @@ def _write_csv(frame, path):
 
 
 def test_parquet_needs_an_engine(tmp_path, monkeypatch):
-    monkeypatch.setattr(en, "parquet_engine", lambda: None)
-    with pytest.raises(en.EnumerationError, match="pip install pyarrow"):
-        en.ResultWriter(tmp_path / "rows.parquet", en.make_spec(2))
-    with pytest.raises(en.EnumerationError, match=r"\.csv or \.parquet"):
-        en.ResultWriter(tmp_path / "rows.txt", en.make_spec(2))
+    monkeypatch.setattr(enumeration_files, "parquet_engine", lambda: None)
+    with pytest.raises(EnumerationError, match="pip install pyarrow"):
+        enumeration_files.ResultWriter(tmp_path / "rows.parquet", enumeration.make_spec(2))
+    with pytest.raises(EnumerationError, match=r"\.csv or \.parquet"):
+        enumeration_files.ResultWriter(tmp_path / "rows.txt", enumeration.make_spec(2))
 
 
 def test_cli_json(capsys):

@@ -7,19 +7,12 @@ import os
 import sys
 from concurrent.futures import ProcessPoolExecutor
 
-from ..classify import MODE_TYPE_NAMES
-from ..enumerate import (
-    TYPE_SHORT,
-    DesignRequest,
-    EnumerationError,
-    ResultWriter,
-    candidate_name,
-    make_spec,
-    parse_requirements,
-    run_enumeration,
-    save_designs,
-    unique_layouts,
-)
+from ..designs import DesignRequest, parse_requirements
+from ..enumeration import make_spec, run_enumeration
+from ..errors import EnumerationError
+from ..layouts import candidate_name, unique_layouts
+from ..modes import MODE_TYPE_NAMES, TYPE_SHORT
+from ..outputs.enumeration import ResultWriter, save_designs
 from .common import Progress, log, print_json
 
 

@@ -16,18 +16,10 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
 from ..constants import RPM
+from ..modes import MODE_TYPE_NAMES, TYPE_COLOURS
 from ._files import save_figure
 
 __all__ = ["plot_timeline", "plot_engine_points", "plot_fuel_bars", "plot_dp_result"]
-
-# One colour per mode type id (1..14), 0 = infeasible / none.
-_TYPE_COLOURS = {
-    0: "#bbbbbb", 1: "#1f77b4", 2: "#ff7f0e", 3: "#2ca02c", 4: "#9467bd", 5: "#d62728", 6: "#8c564b",
-    7: "#e377c2", 8: "#7f7f7f", 9: "#bcbd22", 10: "#17becf", 11: "#aec7e8", 12: "#ffbb78", 13: "#98df8a",
-    14: "#ff9896",
-}
-
-
 
 def _mode_codes(frame) -> np.ndarray:
     codes = frame["mode_type"].astype("Float64").fillna(0).to_numpy(dtype=float).astype(int)
@@ -61,7 +53,7 @@ def plot_timeline(frames: dict, path, title: str | None = None) -> Path:
     ax_speed.set_ylabel("speed [km/h]")
     figure.suptitle(title or "DP: speed, mode, SoC and cumulative fuel", fontsize=11)
     used = set()
-    cmap = ListedColormap([_TYPE_COLOURS[i] for i in range(15)])
+    cmap = ListedColormap([TYPE_COLOURS[i] for i in range(15)])
     for i, name in enumerate(names):
         ax = figure.add_subplot(grid[1 + i], sharex=ax_speed)
         codes = _mode_codes(frames[name])
@@ -76,9 +68,7 @@ def plot_timeline(frames: dict, path, title: str | None = None) -> Path:
         ax.set_ylabel(name, rotation=0, ha="right", va="center", fontsize=8)
         ax.tick_params(labelbottom=False)
     ax_speed.tick_params(labelbottom=False)
-    from ..classify import MODE_TYPE_NAMES
-
-    handles = [Patch(color=_TYPE_COLOURS[c], label=(f"{c} {MODE_TYPE_NAMES.get(c, '')}" if c else "infeasible"))
+    handles = [Patch(color=TYPE_COLOURS[c], label=(f"{c} {MODE_TYPE_NAMES.get(c, '')}" if c else "infeasible"))
                for c in sorted(used)]
     ax_speed.legend(handles=handles, loc="lower left", bbox_to_anchor=(0.0, 1.0), fontsize=7, ncol=4,
                     title="mode type (x: demand not met)", title_fontsize=7, frameon=False)
