@@ -1,15 +1,24 @@
 """hevpg_modes: planetary-gear hybrid powertrains, from topology to minimum-fuel control.
 
-Layers (dependencies point one way, top to bottom)::
+Layers, each importing only the layers above it::
 
-    topology   -> schema, files, validation
-    dynamics   -> A_o, M, P, A = M A_o M^T, A*           (thesis eq. 3.11-3.17)
-    classify   -> locked/coupled, dof, screening, 14 mode types, control freedom
-    enumerate  -> all layouts and clutch states for 1-3 PGs
-    components/, cycles -> engine, motors, battery, vehicle; drive cycles
-    dp         -> minimum-fuel dynamic programming over a drive cycle
-    simulate   -> forward closed-loop check of the DP policy
-    plots, cli -> on top
+    errors, constants, data_files     exceptions, names and units, bundled data files
+    topology                          topology files: schema, parsing, validation, presets
+    dynamics, classify, modes         A_o, M, A = M A_o M^T, A* (thesis eq. 3.11-3.17);
+                                      locked/coupled, dof, the 14 mode types, control freedom
+    state_keys, enumeration           exact keys of clutch states; every layout and clutch
+                                      state of 1-3 planetary gears
+    components, cycles, accounting    engine, motor-generators, battery, vehicle road load;
+                                      drive cycles; the equivalent-fuel rule
+    candidates, dp, compare           per-step candidates, minimum-fuel dynamic programming,
+                                      comparison of topologies (thesis Table 3.3)
+    simulation                        forward closed-loop check of a DP policy (thesis ch. 4)
+    outputs, plots, cli               files, figures and the ``hevpg`` command, on top
+
+Computations never write files or draw: :mod:`hevpg_modes.outputs` and
+:mod:`hevpg_modes.plots` do, called by :mod:`hevpg_modes.cli`.
 """
+
+__all__ = ["__version__"]
 
 __version__ = "0.1.0"

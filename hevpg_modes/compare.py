@@ -90,12 +90,24 @@ class CompareResult:
     runtime_s: float = 0.0
 
     def to_dict(self) -> dict:
-        """The ``hevpg compare --json`` object."""
+        """The ``hevpg compare --json`` object.
+
+        Returns
+        -------
+        dict
+            Keys ``cycle``, ``soc_final``, ``runtime_s``, ``results``.
+        """
         return {"cycle": self.cycle, "soc_final": self.primary, "runtime_s": self.runtime_s,
                 "results": self.results}
 
     def to_frame(self) -> pd.DataFrame:
-        """One row per topology with the main figures."""
+        """One row per topology with the main figures.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Fuel [g], SoC [-], savings [%], shortfall [N·m, kJ], run time [s].
+        """
         rows = []
         nan = float("nan")
         for r in self.results:
@@ -244,7 +256,16 @@ def compare_topologies(
 
 
 def format_table(result: CompareResult) -> str:
-    """The comparison as a text table (what ``hevpg compare`` prints)."""
+    """The comparison as a text table (what ``hevpg compare`` prints).
+
+    Parameters
+    ----------
+    result : CompareResult
+
+    Returns
+    -------
+    str
+    """
     f = result.to_frame()
     lines = []
     head = (f"{'topology':<10} {'sustain g':>10} {'save %':>7} │ {'engine g':>8} {'equiv g':>8} {'total g':>8} "

@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from .constants import KMH
 from .data_files import data_path
 from .errors import CycleError
 
@@ -37,9 +38,9 @@ __all__ = ["DriveCycle", "load_cycle", "list_cycles", "SPEED_UNITS"]
 
 #: Conversion factor to m/s for every accepted speed unit spelling.
 SPEED_UNITS: dict[str, float] = {
-    "km/h": 1.0 / 3.6,
-    "kmh": 1.0 / 3.6,
-    "kph": 1.0 / 3.6,
+    "km/h": 1.0 / KMH,
+    "kmh": 1.0 / KMH,
+    "kph": 1.0 / KMH,
     "m/s": 1.0,
     "ms": 1.0,
     "m_s": 1.0,
@@ -152,7 +153,7 @@ class DriveCycle:
     @property
     def speed_kmh(self) -> np.ndarray:
         """Speed at each sample [km/h]."""
-        return self.speed_m_s * 3.6
+        return self.speed_m_s * KMH
 
     @property
     def acceleration_m_s2(self) -> np.ndarray:
@@ -212,8 +213,8 @@ class DriveCycle:
             "name": self.name,
             "duration_s": self.duration_s,
             "distance_km": self.distance_m / 1000.0,
-            "max_speed_kmh": float(self.speed_m_s.max() * 3.6),
-            "mean_speed_kmh": self.distance_m / self.duration_s * 3.6,
+            "max_speed_kmh": float(self.speed_m_s.max() * KMH),
+            "mean_speed_kmh": self.distance_m / self.duration_s * KMH,
             "dt_s": self.dt_s,
             "samples": len(self),
         }
@@ -229,6 +230,11 @@ class DriveCycle:
         ----------
         n : int
             Number of copies, >= 1.
+
+        Returns
+        -------
+        DriveCycle
+            The cycle itself when ``n == 1``, else a new one named ``<name>x<n>``.
 
         Raises
         ------

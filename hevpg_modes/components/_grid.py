@@ -13,6 +13,8 @@ import pandas as pd
 
 from ..errors import ComponentError
 
+__all__ = ["bilinear", "read_grid_csv"]
+
 
 def _cell_index(grid: np.ndarray, points: np.ndarray) -> np.ndarray:
     """Index ``i`` of the cell ``[grid[i], grid[i+1]]`` holding each point (clipped).

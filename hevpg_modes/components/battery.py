@@ -85,12 +85,31 @@ class Battery(ABC):
                 raise ComponentError(f"{section}.{key} must be a positive number, got {value!r}")
 
     def within_power_limits(self, terminal_power_w) -> np.ndarray:
-        """Boolean mask: ``-max_charge_power_w <= P <= max_discharge_power_w``."""
+        """Boolean mask: ``-max_charge_power_w <= P <= max_discharge_power_w``.
+
+        Parameters
+        ----------
+        terminal_power_w : array_like [W]
+            Positive = discharge.
+
+        Returns
+        -------
+        ndarray of bool
+        """
         power = np.asarray(terminal_power_w, dtype=float)
         return (power <= self.max_discharge_power_w) & (power >= -self.max_charge_power_w)
 
     def within_soc_window(self, soc) -> np.ndarray:
-        """Boolean mask: ``soc_min <= soc <= soc_max``."""
+        """Boolean mask: ``soc_min <= soc <= soc_max``.
+
+        Parameters
+        ----------
+        soc : array_like [-]
+
+        Returns
+        -------
+        ndarray of bool
+        """
         soc = np.asarray(soc, dtype=float)
         return (soc >= self.soc_min) & (soc <= self.soc_max)
 
@@ -133,7 +152,20 @@ class Battery(ABC):
         """
 
     def next_soc(self, soc, terminal_power_w, dt_s):
-        """``soc + soc_change(soc, terminal_power_w, dt_s)`` [-]."""
+        """SoC at the end of a step: ``soc + soc_change(soc, terminal_power_w, dt_s)`` [-].
+
+        Parameters
+        ----------
+        soc : array_like [-]
+        terminal_power_w : array_like [W]
+            Positive = discharge.
+        dt_s : float or array_like [s]
+
+        Returns
+        -------
+        ndarray [-]
+            NaN outside the power limits or where infeasible.
+        """
         return np.asarray(soc, dtype=float) + self.soc_change(soc, terminal_power_w, dt_s)
 
 
@@ -248,20 +280,59 @@ class InternalResistanceBattery(Battery):
         return np.interp(soc, np.asarray(self.soc_points, dtype=float), values)
 
     def open_circuit_voltage(self, soc):
-        """``V_oc(SoC)`` [V]."""
+        """Open-circuit voltage ``V_oc(SoC)`` [V].
+
+        Parameters
+        ----------
+        soc : array_like [-]
+
+        Returns
+        -------
+        ndarray [V]
+        """
         return self._table(self.open_circuit_voltage_v, soc)
 
     def resistance(self, soc):
-        """``R(SoC)`` [Ω]."""
+        """Internal resistance ``R(SoC)`` [Ω].
+
+        Parameters
+        ----------
+        soc : array_like [-]
+
+        Returns
+        -------
+        ndarray [Ω]
+        """
         return self._table(self.resistance_ohm, soc)
 
     def max_terminal_power_w(self, soc):
-        """Largest deliverable terminal power ``V_oc² / (4 R)`` [W] (matched load)."""
+        """Largest deliverable terminal power ``V_oc² / (4 R)`` [W] (matched load).
+
+        Parameters
+        ----------
+        soc : array_like [-]
+
+        Returns
+        -------
+        ndarray [W]
+        """
         voc = self.open_circuit_voltage(soc)
         return voc * voc / (4.0 * self.resistance(soc))
 
     def current_a(self, terminal_power_w, soc):
-        """Battery current [A] (positive discharge); NaN when infeasible or beyond the limits."""
+        """Battery current [A], positive when discharging.
+
+        Parameters
+        ----------
+        terminal_power_w : array_like [W]
+            Positive = discharge.
+        soc : array_like [-]
+
+        Returns
+        -------
+        ndarray [A]
+            NaN when infeasible or beyond the power limits.
+        """
         power, soc = np.broadcast_arrays(np.asarray(terminal_power_w, dtype=float), np.asarray(soc, dtype=float))
         voc = self.open_circuit_voltage(soc)
         resistance = self.resistance(soc)
@@ -279,7 +350,19 @@ class InternalResistanceBattery(Battery):
         return self.open_circuit_voltage(soc) * self.current_a(power, soc)
 
     def loss_w(self, terminal_power_w, soc):
-        """Resistive loss ``R I²`` [W]."""
+        """Resistive loss ``R I²`` [W].
+
+        Parameters
+        ----------
+        terminal_power_w : array_like [W]
+            Positive = discharge.
+        soc : array_like [-]
+
+        Returns
+        -------
+        ndarray [W]
+            NaN where the current is.
+        """
         current = self.current_a(terminal_power_w, soc)
         return self.resistance(soc) * current * current
 

@@ -111,6 +111,11 @@ def thesis_max_torque_nm(speed_rad_s, polynomial=THESIS_MAX_TORQUE_POLYNOMIAL,
         Upper clip (thesis: 142 Nm).
     max_power_w : float or None [W]
         Rated power; None disables the power hyperbola.
+
+    Returns
+    -------
+    numpy.float64 or ndarray [N·m]
+        The full-load torque, also outside the engine's speed range.
     """
     speed = np.asarray(speed_rad_s, dtype=float)
     torque = np.minimum(np.polyval(np.asarray(polynomial, dtype=float), speed), torque_cap_nm)
@@ -142,14 +147,34 @@ class Engine(ABC):
 
     @abstractmethod
     def max_torque_nm(self, speed_rad_s):
-        """Full-load torque [N·m] at ``speed_rad_s``; NaN outside ``[0, max_speed_rad_s]``."""
+        """Full-load torque [N·m].
+
+        Parameters
+        ----------
+        speed_rad_s : array_like [rad/s]
+
+        Returns
+        -------
+        ndarray [N·m]
+            NaN outside ``[0, max_speed_rad_s]``.
+        """
 
     @abstractmethod
     def _fuel_rate_inside(self, speed: np.ndarray, torque: np.ndarray) -> np.ndarray:
         """Fuel rate [g/s] assuming every point is admissible (may be garbage outside)."""
 
     def admissible(self, speed_rad_s, torque_nm) -> np.ndarray:
-        """Boolean mask of points inside the speed and torque bounds."""
+        """Boolean mask of points inside the speed and torque bounds (the off point included).
+
+        Parameters
+        ----------
+        speed_rad_s : array_like [rad/s]
+        torque_nm : array_like [N·m]
+
+        Returns
+        -------
+        ndarray of bool
+        """
         speed, torque = np.broadcast_arrays(np.asarray(speed_rad_s, dtype=float),
                                             np.asarray(torque_nm, dtype=float))
         with np.errstate(invalid="ignore"):
@@ -185,11 +210,27 @@ class Engine(ABC):
         return np.where(ok, fuel, np.nan)
 
     def fuel_power_w(self, speed_rad_s, torque_nm):
-        """Fuel (chemical) power ``mdot * LHV`` [W]; NaN outside the admissible region."""
+        """Fuel (chemical) power ``mdot * LHV`` [W].
+
+        Parameters
+        ----------
+        speed_rad_s : array_like [rad/s]
+        torque_nm : array_like [N·m]
+
+        Returns
+        -------
+        ndarray [W]
+            NaN outside the admissible region.
+        """
         return self.fuel_rate_g_s(speed_rad_s, torque_nm) * 1e-3 * self.lower_heating_value_j_kg
 
     def efficiency(self, speed_rad_s, torque_nm):
         """Brake efficiency ``T w / (mdot LHV)`` [-].
+
+        Parameters
+        ----------
+        speed_rad_s : array_like [rad/s]
+        torque_nm : array_like [N·m]
 
         Returns
         -------
@@ -204,7 +245,18 @@ class Engine(ABC):
         return np.where(np.isnan(fuel_power), np.nan, eta)
 
     def bsfc_g_kwh(self, speed_rad_s, torque_nm):
-        """Brake-specific fuel consumption [g/kWh]; inf at zero power, NaN outside."""
+        """Brake-specific fuel consumption [g/kWh].
+
+        Parameters
+        ----------
+        speed_rad_s : array_like [rad/s]
+        torque_nm : array_like [N·m]
+
+        Returns
+        -------
+        ndarray [g/kWh]
+            inf at zero power, NaN outside the admissible region.
+        """
         speed, torque = np.broadcast_arrays(np.asarray(speed_rad_s, dtype=float),
                                             np.asarray(torque_nm, dtype=float))
         fuel = self.fuel_rate_g_s(speed, torque)
@@ -360,7 +412,16 @@ class WillansEngine(_ThesisFullLoadEngine):
             )
 
     def indicated_efficiency(self, speed_rad_s):
-        """``e(ω)`` [-], the slope of the Willans line at speed ``ω``."""
+        """Indicated efficiency ``e(ω)`` [-], the slope of the Willans line at speed ``ω``.
+
+        Parameters
+        ----------
+        speed_rad_s : array_like [rad/s]
+
+        Returns
+        -------
+        ndarray [-]
+        """
         speed = np.asarray(speed_rad_s, dtype=float)
         offset = speed - self.indicated_efficiency_peak_speed_rad_s
         curvature = np.where(offset < 0, self.indicated_efficiency_curvature_low_s2_rad2,
@@ -368,7 +429,16 @@ class WillansEngine(_ThesisFullLoadEngine):
         return self.indicated_efficiency_peak - curvature * offset * offset
 
     def loss_torque_nm_at(self, speed_rad_s):
-        """Friction-plus-pumping torque ``T_loss(ω)`` [N·m]."""
+        """Friction-plus-pumping torque ``T_loss(ω)`` [N·m].
+
+        Parameters
+        ----------
+        speed_rad_s : array_like [rad/s]
+
+        Returns
+        -------
+        ndarray [N·m]
+        """
         speed = np.asarray(speed_rad_s, dtype=float)
         return self.loss_torque_nm + speed * (self.loss_torque_linear_nm_s_rad
                                               + self.loss_torque_quadratic_nm_s2_rad2 * speed)

@@ -94,6 +94,10 @@ class MotorGenerator(ABC):
     def max_torque_nm(self, speed_rad_s):
         """Largest torque magnitude at a speed [N·m]: ``min(T_abs, P_max / |ω|)``.
 
+        Parameters
+        ----------
+        speed_rad_s : array_like [rad/s]
+
         Returns
         -------
         ndarray [N·m]
@@ -112,7 +116,17 @@ class MotorGenerator(ABC):
         return np.where(inside, torque, np.nan)
 
     def admissible(self, speed_rad_s, torque_nm) -> np.ndarray:
-        """Boolean mask of points within the speed, torque and power limits."""
+        """Boolean mask of points within the speed, torque and power limits.
+
+        Parameters
+        ----------
+        speed_rad_s : array_like [rad/s]
+        torque_nm : array_like [N·m]
+
+        Returns
+        -------
+        ndarray of bool
+        """
         speed, torque = np.broadcast_arrays(np.asarray(speed_rad_s, dtype=float),
                                             np.asarray(torque_nm, dtype=float))
         return (
@@ -129,6 +143,10 @@ class MotorGenerator(ABC):
         ----------
         speed_rad_s : array_like [rad/s]
         torque_nm : array_like [N·m]
+
+        Returns
+        -------
+        ndarray [W]
         """
         speed, torque = np.broadcast_arrays(np.asarray(speed_rad_s, dtype=float),
                                             np.asarray(torque_nm, dtype=float))
@@ -158,6 +176,11 @@ class MotorGenerator(ABC):
 
     def efficiency(self, speed_rad_s, torque_nm):
         """Energy-conversion efficiency [-] in the direction of power flow.
+
+        Parameters
+        ----------
+        speed_rad_s : array_like [rad/s]
+        torque_nm : array_like [N·m]
 
         Returns
         -------
@@ -217,6 +240,8 @@ class LossModelMotor(MotorGenerator):
         ``k_w``.
     standby_loss_w : float [W]
         ``P_0``.
+    name : str
+        Section name used in error messages (``mg1``, ``mg2``).
     """
 
     max_torque_nm_abs: float = file_default("mg2", "max_torque_nm_abs")

@@ -9,7 +9,7 @@ vehicle, copy it, edit it and pass its path::
 
 A file loaded this way replaces the whole vehicle; it is not merged with the
 bundled one.  Within a section, a key left out takes the model's documented
-default (the class defaults, which are the thesis values).  Unknown keys,
+default (the class defaults, read from the bundled file).  Unknown keys,
 unknown models and bad values raise :class:`~hevpg_modes.errors.ComponentError`
 naming the key, e.g. ``engine.max_power_kw: unknown key``.
 
@@ -65,7 +65,12 @@ _FILE_KEYS = {"map": ("map_file", "max_torque_file")}
 
 
 def default_vehicle_file() -> Path:
-    """Path of the bundled ``thesis_vehicle.yaml``."""
+    """Path of the bundled ``thesis_vehicle.yaml``.
+
+    Returns
+    -------
+    pathlib.Path
+    """
     return data_path("components", "thesis_vehicle.yaml")
 
 

@@ -83,6 +83,8 @@ def plot_motor_map(motor: MotorGenerator, path, title: str | None = None, n_spee
     path : path-like
         Output PNG.
     title : str, optional
+    n_speed, n_torque : int
+        Grid points along the speed [rad/s] and torque [N·m] axes.
 
     Returns
     -------
