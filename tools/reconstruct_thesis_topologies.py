@@ -9,9 +9,9 @@ clutch sets and keeps the layout that reproduces the most rows.
 
 Run::
 
-    python examples/reconstruct_thesis_topologies.py              # all five
-    python examples/reconstruct_thesis_topologies.py 2PG-1 --why  # one, with the analysis of unmet rows
-    python examples/reconstruct_thesis_topologies.py --write      # also write data/topologies/*.yaml
+    python tools/reconstruct_thesis_topologies.py              # all five
+    python tools/reconstruct_thesis_topologies.py 2PG-1 --why  # one, with the analysis of unmet rows
+    python tools/reconstruct_thesis_topologies.py --write      # also write data/topologies/*.yaml
 
 Progress goes to stderr, the report (markdown) to stdout.
 
@@ -21,7 +21,7 @@ A row "mode m <- clutch set X" of Table 3.2 is *met* when the state X is useful
 (not infeasible, not redundant) and its classified type equals m, or the type of
 its engine-off operating mode (``StateClass.engine_off_type``: engine unfuelled,
 held at rest where the kinematics allow) equals m.  Mode numbers are the ids of
-``MODE_TYPES.md`` (``--swap-6-9`` reads modes 6 and 9 by their printed names).
+``docs/modes.md`` (``--swap-6-9`` reads modes 6 and 9 by their printed names).
 One operating mode has one type: a state whose engine-off mode is 2EV meets a
 2EV row, not a 1EV row (the report marks such rows "weak").
 ``--allow-redundant`` also counts rows met by redundant states.
@@ -45,9 +45,9 @@ Layouts are ranked lexicographically (bigger is better) by :func:`rank_key`:
 Implementation
 --------------
 The search screens millions of clutch states, so it uses a float
-re-implementation of the ``MODE_TYPES.md`` rules (:class:`Fast`, numpy SVD
-ranks, the same static ``A*``, coupling, series, dof, type and engine-off rules
-as ``hevpg_modes.classify``) with a kinematic pre-check, per-structure caches
+computation of the features the rules need (:class:`Fast`: numpy SVD ranks,
+the same static ``A*`` and coupling test), typed by the library's one rule
+table (:func:`hevpg_modes.modes.judge_state`, :func:`~hevpg_modes.modes.engine_off_type`) with a kinematic pre-check, per-structure caches
 and branch and bound on the number of unmet rows, over ``--jobs`` processes.
 Everything reported -- the chosen layouts, every row's type, useful or
 redundant -- is then recomputed with the library (exact arithmetic,
@@ -73,14 +73,15 @@ from pathlib import Path
 import numpy as np
 import sympy as sp
 
-from hevpg_modes.classify import MODE_TYPE_NAMES, USEFUL, classify_state, classify_topology
+from hevpg_modes.classify import classify_state, classify_topology
+from hevpg_modes.constants import COMPONENTS, ENG, MG1, MG2, OUT
 from hevpg_modes.data_files import data_path
-from hevpg_modes.topology import COMPONENTS, make_topology
+from hevpg_modes.modes import MODE_TYPE_NAMES, USEFUL, EngineOffFeatures, engine_off_type, judge_state
+from hevpg_modes.topology import make_topology
 
 ROOT = Path(__file__).resolve().parent.parent
 TOL = 1e-9
 COMP_IDX = {c: i for i, c in enumerate(COMPONENTS)}  # output, engine, mg1, mg2
-OUT, ENG, MG1, MG2 = 0, 1, 2, 3
 
 
 def log(msg: str) -> None:
@@ -88,7 +89,7 @@ def log(msg: str) -> None:
 
 
 # ---------------------------------------------------------------------------
-# Fast (float) screen of one clutch state: MODE_TYPES.md rule by rule
+# Fast (float) screen of one clutch state: docs/modes.md rule by rule
 # ---------------------------------------------------------------------------
 
 
@@ -203,31 +204,11 @@ class Fast:
         self._A = A
         coupled = [(not locked[i]) and abs(A[0, i]) > TOL for i in range(4)]
         coupled[OUT] = not locked[OUT]
-
-        def r(x, y):
-            return _rank2(K, x, y)
-
-        series = None
-        if not locked[ENG] and not coupled[ENG]:
-            for mg in (MG1, MG2):
-                if not locked[mg] and not coupled[mg] and r(ENG, mg) == 1:
-                    series = (ENG, mg)
-                    break
-        active = [i == OUT or coupled[i] for i in range(4)]
-        if series:
-            for c in series:
-                active[c] = True
-        self._active = active
-        self._dof = _rank(K[[i for i in range(4) if active[i]]])
-        self._own_ev = True
-        if locked[OUT] or not any(coupled[1:]) or self._dof > 3:
-            self._status, self._mode = "infeasible", None
-            return
-        self._status = "useful"
-        engine_off = locked[ENG] or (not coupled[ENG] and series is None)
-        self._own_ev = engine_off
-        mgs = [m for m in (MG1, MG2) if coupled[m]]
-        self._mode = _mode_type(engine_off, coupled[ENG], mgs, series is not None, self._dof, r)
+        verdict = judge_state(locked, coupled, lambda x, y: _rank2(K, x, y), lambda idx: _rank(K[list(idx)]))
+        self._active = list(verdict.active)
+        self._dof = verdict.dof
+        self._status, self._mode = verdict.status, verdict.mode_type
+        self._own_ev = verdict.engine_off if verdict.status == USEFUL else True
 
     status = property(lambda self: (self._stage2(), self._status)[1])
     mode = property(lambda self: (self._stage2(), self._mode)[1])
@@ -334,43 +315,9 @@ def _mg1_speed(K) -> str:
     return "fixed" if _rank2(K, OUT, MG1) == 1 else "free"
 
 
-def _mode_type(engine_off, engine_coupled, mgs, series, dof, r):
-    n = len(mgs)
-    if engine_off and not series:
-        if n == 1:
-            return 4
-        if n == 2 and dof == 1:
-            return 1
-        if n == 2 and dof == 2:
-            return 11
-        return None
-    if series:
-        return 8 if n == 1 else None
-    if engine_coupled and n == 0 and dof == 1:
-        return 14
-    if engine_coupled and n == 1 and dof == 1:
-        return 2
-    if engine_coupled and n == 2 and dof == 1:
-        return 9
-    if dof == 2 and engine_coupled and n == 2 and r(ENG, OUT) == 1:
-        return 6
-    if dof == 2 and engine_coupled and n == 1:
-        return 7
-    if dof == 2 and engine_coupled and n == 2:
-        if r(MG1, MG2) == 1:
-            return 10
-        if any(r(m, OUT) == 1 for m in (MG1, MG2)):
-            return 3
-        if any(r(m, ENG) == 1 for m in (MG1, MG2)):
-            return 12
-        return 5
-    if dof == 3 and engine_coupled and n == 2:
-        return 13
-    return None
-
-
 def _engine_off_type(K, active, locked):
-    """classify._engine_off_type(control_relations(..., held engine, zero engine torque)), in floats."""
+    """Engine-off type: the features of ``state_keys.choose_controls(..., hold_engine=True)`` in floats,
+    typed by the library's rule :func:`hevpg_modes.modes.engine_off_type`."""
     torque_active = [a and not l for a, l in zip(active, locked)]
     Kh = _hold_engine(K)
     lk = [bool(np.abs(Kh[i]).max() < TOL) if Kh.shape[1] else True for i in range(4)]
@@ -396,12 +343,7 @@ def _engine_off_type(K, active, locked):
         return None
     act[ENG] = False
     mgs = [m for m in (MG1, MG2) if act[m] and m in act_idx and np.abs(Z[act_idx.index(m)]).max() > TOL]
-    dof = len(chosen)
-    if len(mgs) == 1:
-        return 4
-    if len(mgs) == 2:
-        return 1 if dof == 1 else 11
-    return None
+    return engine_off_type(EngineOffFeatures(driving_mgs=tuple(COMPONENTS[m] for m in mgs), dof=len(chosen)))
 
 
 def same_signature(a: Fast, b: Fast) -> bool:
@@ -1062,7 +1004,7 @@ def rank_key(spec, ss: StructureSearch, layout, names, useful_only=True, free_sl
     listed = {X for _, _, X in spec.rows if all(c in pairs for c in X)}
     n_listed = sum(1 for X in listed if ss.state([pairs[c] for c in X]).status == "useful"
                    and not is_redundant(ss, pairs, X, names))
-    # rows of mode 6 or 9 met when read by their printed names (ids 9 and 6 of MODE_TYPES.md)
+    # rows of mode 6 or 9 met when read by their printed names (ids 9 and 6 of docs/modes.md)
     n_name = 0
     for j, (mode, _, X) in enumerate(spec.rows):
         if mode in (6, 9) and all(c in pairs for c in X):
@@ -1374,7 +1316,7 @@ def describe(top, n_useful, n_met, n_rows) -> str:
     links = "links " + ", ".join(f"{a}-{b}" for a, b in top.links) if top.links else "no permanent links"
     cl = "; ".join(f"{n} {clutch_role(top, p)}" for n, p in top.clutches.items())
     met = f"{n_useful}/{n_rows} Table 3.2 rows met" + (f" ({n_met} counting redundant states)" if n_met != n_useful else "")
-    return (f"Thesis {top.name} reconstructed (Fig. 3.2 unavailable) by examples/reconstruct_thesis_topologies.py, "
+    return (f"Thesis {top.name} reconstructed (Fig. 3.2 unavailable) by tools/reconstruct_thesis_topologies.py, "
             f"see docs/thesis_topologies.md: {comps}; {links}; {cl}; {met}")
 
 
@@ -1413,7 +1355,7 @@ def main(argv=None) -> int:
     p.add_argument("--wide", action="store_true",
                    help="3PG: any placement of MG1, MG2 and output (default: MGs on suns, output on a ring or carrier)")
     p.add_argument("--swap-6-9", action="store_true",
-                   help="read Table 3.2's modes 6 and 9 by their printed names (ids 9 and 6 of MODE_TYPES.md)")
+                   help="read Table 3.2's modes 6 and 9 by their printed names (ids 9 and 6 of docs/modes.md)")
     args = p.parse_args(argv)
     if args.validate:
         bad = validate(args.validate)
