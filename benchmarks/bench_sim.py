@@ -17,8 +17,8 @@ import time
 
 from hevpg_modes.components.params import load_powertrain
 from hevpg_modes.cycles import load_cycle
-from hevpg_modes.policy import make_policy
-from hevpg_modes.simulate import THESIS_PRESETS, SimConfig, policy_frame, simulate
+from hevpg_modes.simulation import THESIS_PRESETS, SimConfig, policy_frame, simulate
+from hevpg_modes.simulation.policy import make_policy
 from hevpg_modes.topology import load_topology, preset_names
 
 TARGET_S = 10.0

@@ -5,9 +5,9 @@ from __future__ import annotations
 import pytest
 from scenarios import mode_switch_case
 
-from hevpg_modes.policy import TimeTablePolicy
-from hevpg_modes.shifting import ShiftStep, actuation_deficit, plan_shift, shift_alternatives
-from hevpg_modes.simulate import Gearbox, SimConfig, run_simulation, simulate
+from hevpg_modes.simulation import Gearbox, SimConfig, run_simulation, simulate
+from hevpg_modes.simulation.policy import TimeTablePolicy
+from hevpg_modes.simulation.shifting import ShiftStep, actuation_deficit, plan_shift, shift_alternatives
 from hevpg_modes.topology import load_topology
 
 

@@ -20,15 +20,7 @@ from hevpg_modes.classify import all_states
 from hevpg_modes.cli import main
 from hevpg_modes.cycles import DriveCycle, load_cycle
 from hevpg_modes.dynamics import state_dynamics
-from hevpg_modes.policy import (
-    POLICY_COLUMNS,
-    PolicyError,
-    StateFeedbackPolicy,
-    TimeTablePolicy,
-    make_policy,
-    rule_policy_frame,
-)
-from hevpg_modes.simulate import (
+from hevpg_modes.simulation import (
     THESIS_PRESETS,
     Gearbox,
     SimConfig,
@@ -37,6 +29,14 @@ from hevpg_modes.simulate import (
     simulate,
     speed_tracking,
     thesis_table_4_1,
+)
+from hevpg_modes.simulation.policy import (
+    POLICY_COLUMNS,
+    PolicyError,
+    StateFeedbackPolicy,
+    TimeTablePolicy,
+    make_policy,
+    rule_policy_frame,
 )
 from hevpg_modes.topology import load_topology, make_topology, preset_names
 

@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import argparse
-import json
 
+from ..outputs.simulation import write_all_table, write_simulation
 from .common import Progress, log, out_dir, print_json, print_key_values
 
 #: Keys of ``--json`` (every one of them is always present).
@@ -49,13 +49,13 @@ def register(subparsers) -> None:
 
 
 def _config(args):
-    from ..simulate import SimConfig
+    from ..simulation import SimConfig
 
     return SimConfig(dt_s=args.dt)
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..simulate import DEFAULT_DP_SHIFT_COST_G
+    from ..simulation import DEFAULT_DP_SHIFT_COST_G
 
     if args.all == bool(args.topology):
         raise SystemExit("hevpg simulate: error: give --topology T or --all (not both)")
@@ -69,7 +69,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _run_one(args, shift_cost: float) -> int:
     from ..components.params import load_powertrain
-    from ..simulate import run_simulation
+    from ..simulation import run_simulation
 
     powertrain = load_powertrain(args.vehicle)
     config = _config(args)
@@ -92,20 +92,7 @@ def _run_one(args, shift_cost: float) -> int:
     if folder is not None:
         stem = f"sim_{summary['topology']}_{summary['cycle']}_{summary['policy']}"
         every = None if args.out_every <= 0 else args.out_every
-        files = []
-        csv = folder / f"{stem}.csv"
-        result.to_frame(every).to_csv(csv, index=False)
-        files.append(csv)
-        events = folder / f"{stem}_events.csv"
-        result.events.to_csv(events, index=False)
-        files.append(events)
-        js = folder / f"{stem}.json"
-        js.write_text(json.dumps({**summary, "energy": result.energy}, indent=2, default=float))
-        files.append(js)
-        if dp is not None:
-            policy_csv = folder / f"{stem}_policy.csv"
-            dp.frame.to_csv(policy_csv, index=False)
-            files.append(policy_csv)
+        files = write_simulation(result, folder, stem, every, dp)
         if not args.no_plots:
             from ..plots.sim_plots import plot_sim_result
 
@@ -126,14 +113,13 @@ def _run_one(args, shift_cost: float) -> int:
 
 def _run_all(args, shift_cost: float) -> int:
     from ..components.params import load_powertrain
-    from ..simulate import format_all_table, simulate_all
+    from ..simulation import format_all_table, simulate_all
 
     powertrain = load_powertrain(args.vehicle)
     table, results = simulate_all(args.cycle, None, args.supervisor, powertrain, _config(args), shift_cost, log=log)
     folder = out_dir(args.out)
     if folder is not None:
-        path = folder / f"sim_all_{args.cycle}_{args.supervisor}.csv"
-        table.to_csv(path, index=False)
+        path = write_all_table(table, folder, args.cycle, args.supervisor)
         log(f"wrote {path}")
         if not args.no_plots:
             from ..plots.sim_plots import plot_speed_tracking

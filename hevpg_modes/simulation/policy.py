@@ -34,15 +34,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import NamedTuple, Sequence
+from typing import NamedTuple
 
 import numpy as np
 import pandas as pd
 
-from .classify import classify_topology
-from .dynamics import parse_state
-from .errors import HevpgError, PolicyError
-from .topology import Topology
+from ..classify import classify_topology
+from ..dynamics import parse_state
+from ..errors import HevpgError, PolicyError
+from ..topology import Topology
 
 __all__ = [
     "POLICY_COLUMNS",
@@ -484,7 +484,7 @@ def rule_policy_frame(topology: Topology, cycle, powertrain=None, settings: Rule
     It needs at least one such split state; presets without one raise
     :class:`PolicyError`.
     """
-    from .components.params import load_powertrain
+    from ..components.params import load_powertrain
 
     pt = powertrain or load_powertrain()
     veh, eng = pt.vehicle, pt.engine
@@ -504,7 +504,6 @@ def rule_policy_frame(topology: Topology, cycle, powertrain=None, settings: Rule
             f"engine) and an EV state; use --policy dp"
         )
     split = split_modes[0]
-    v = cycle.speed_m_s
     n = cycle.n_steps
     vm = cycle.step_mean_speed_m_s
     acc = cycle.step_acceleration_m_s2

@@ -30,13 +30,13 @@ of range), are never visited.
 from __future__ import annotations
 
 import heapq
+from collections.abc import Callable
 from dataclasses import dataclass
 from itertools import combinations, permutations
-from typing import Callable
 
 import numpy as np
 
-from .constants import ENG, MG1, MG2, OUT
+from ..constants import ENG, MG1, MG2, OUT
 
 __all__ = ["ShiftStep", "actuation_deficit", "plan_shift", "shift_alternatives", "simple_shift"]
 
@@ -69,7 +69,7 @@ def actuation_deficit(state, engine_running: bool) -> int:
 
     Parameters
     ----------
-    state : hevpg_modes.simulate.GearState
+    state : hevpg_modes.simulation.gearbox.GearState
     engine_running : bool
         The engine is fuelled and can be used as an actuator.
     """

@@ -3,7 +3,7 @@
 The forward simulation's supervisor needs, at run time and without any
 optimisation, the answer to "can the mode I am in give the driver the torque
 he asks for?" (e.g. before it defers an engine start, see
-:class:`hevpg_modes.simulate.SimConfig`). This module tabulates, once per topology, for every operating mode
+:class:`hevpg_modes.simulation.config.SimConfig`). This module tabulates, once per topology, for every operating mode
 (:func:`hevpg_modes.candidates.operating_modes`: useful clutch state, engine
 fuelled or not) and every output speed on a grid:
 
@@ -23,9 +23,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .candidates import ENG, OUT, OperatingMode, _speeds, operating_modes, output_torque_range
-from .dynamics import parse_state
-from .topology import Topology
+from ..candidates import OperatingMode, _speeds, operating_modes, output_torque_range
+from ..constants import ENG, OUT
+from ..dynamics import parse_state
+from ..topology import Topology
 
 __all__ = ["ModeCapability", "capability_tables"]
 

@@ -1,0 +1,118 @@
+"""Driver: a PI speed controller with feed-forward and back-calculation anti-windup."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .config import SimConfig
+
+__all__ = ["Driver", "Reference", "RoadLoad"]
+
+
+class RoadLoad:
+    """The simulation's road-load force [N] at speed ``v`` [m/s] on grade ``grade`` [rad].
+
+    Kept bit-identical to the rule the stored results were made with: rolling
+    resistance above 1e-6 m/s and without cos(grade).  ``Vehicle.road_load_force_n``
+    applies it above 0 m/s and with cos(grade); switching to it changes the US06
+    results (see the report of issue 10), so that switch is left to a decision.
+    """
+
+    def __init__(self, vehicle):
+        m, g = vehicle.mass_kg, vehicle.gravity_m_s2
+        self.m_g = m * g
+        if vehicle.uses_road_load_coefficients:
+            self.a, self.b, self.c = vehicle.road_load_a_n, vehicle.road_load_b_n_s_m, vehicle.road_load_c_n_s2_m2
+        else:
+            self.a, self.b = m * g * vehicle.rolling_resistance_coefficient, 0.0
+            self.c = 0.5 * vehicle.air_density_kg_m3 * vehicle.drag_coefficient * vehicle.frontal_area_m2
+
+    def grade_force(self, grade_rad) -> list:
+        """``m g sin(grade)`` [N] per grade sample."""
+        return (self.m_g * np.sin(np.asarray(grade_rad, dtype=float))).tolist()
+
+    def force(self, v: float, grade_force_n: float) -> float:
+        """Road-load force [N] at speed ``v`` [m/s] with the grade force ``grade_force_n`` [N]."""
+        f = self.c * v * v + grade_force_n
+        if v > 1e-6:
+            f += self.a + self.b * v
+        return f
+
+
+class Reference:
+    """The cycle's reference speed at every integration step, and the road load it implies.
+
+    Parameters
+    ----------
+    cycle : DriveCycle
+        Reference speed [m/s], linearly interpolated between samples; grade [rad] per sample.
+    vehicle : Vehicle
+    dt_s : float [s]
+        Integration step.
+    """
+
+    def __init__(self, cycle, vehicle, dt_s: float):
+        t_ref = np.asarray(cycle.time_s, dtype=float)
+        v_samples = np.asarray(cycle.speed_m_s, dtype=float)
+        self.t0, t_end = float(t_ref[0]), float(t_ref[-1])
+        self.n_steps = int(round((t_end - self.t0) / dt_s))
+        cyc_dt = float(cycle.dt_s)
+        slopes = np.diff(v_samples) / cyc_dt
+        k = np.arange(self.n_steps)
+        time = self.t0 + k * dt_s
+        x = (time - self.t0) / cyc_dt
+        seg = np.minimum(x.astype(int), len(v_samples) - 2)
+        accel = slopes[seg]
+        speed = v_samples[seg] + (x - seg) * accel
+        self.grade_rad = np.broadcast_to(np.asarray(cycle.grade_rad, dtype=float), t_ref.shape)
+        self.time_s = time.tolist()
+        self.speed_m_s = speed.tolist()
+        self.accel_m_s2 = accel.tolist()
+        self.segment = seg.tolist()
+        self.top_speed_m_s = float(np.max(v_samples))
+        # the driver's feed-forward: the road load at the reference speed on the segment's grade
+        self.road_load = road = RoadLoad(vehicle)
+        self.grade_force_n = road.grade_force(self.grade_rad)
+        self.road_load_n = [road.force(v, self.grade_force_n[s]) for v, s in zip(self.speed_m_s, self.segment)]
+
+
+class Driver:
+    """PI driver on the speed error, output torque demand at the gearbox output.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    config : SimConfig
+    """
+
+    def __init__(self, vehicle, config: SimConfig):
+        self.m = vehicle.mass_kg
+        self.r, self.fd, self.eta_fd = vehicle.tyre_radius_m, vehicle.final_drive_ratio, vehicle.final_drive_efficiency
+        self.kp = self.m / config.driver_time_constant_s
+        self.ki = self.kp / config.driver_integral_time_s
+        self.tt = config.driver_tracking_time_s
+        self.dt = config.dt_s
+        self.integral = 0.0
+        self.error = 0.0
+        self.force_cmd_n = 0.0
+        self.standstill = False
+
+    def demand(self, v_ref: float, a_ref: float, road_load_ref_n: float, v: float) -> float:
+        """Output torque demand [N m] for reference speed ``v_ref`` [m/s], acceleration ``a_ref``
+        [m/s²], road load at the reference ``road_load_ref_n`` [N] and vehicle speed ``v`` [m/s]."""
+        self.error = err = v_ref - v
+        f_ff = self.m * a_ref + road_load_ref_n
+        f_cmd = f_ff + self.kp * err + self.integral
+        self.standstill = v_ref <= 1e-6 and v < 0.05
+        if self.standstill:
+            f_cmd = min(f_cmd, 0.0)
+        self.force_cmd_n = f_cmd
+        return f_cmd * self.r / self.fd / (self.eta_fd if f_cmd >= 0 else 1.0 / self.eta_fd)
+
+    def update(self, delivered_nm: float, brake_nm: float, stopped: bool) -> None:
+        """Advance the integrator with the output torque achieved [N m] (anti-windup by back-calculation)."""
+        f_cmd = self.force_cmd_n
+        f_ach = (delivered_nm + brake_nm) * self.fd / self.r if not stopped else f_cmd
+        self.integral += self.dt * (self.ki * self.error + (f_ach - f_cmd) / self.tt)
+        if self.standstill:
+            self.integral = min(self.integral, 0.0)

@@ -1,0 +1,137 @@
+"""The forward closed-loop simulation: :func:`simulate`, one step of each part in turn."""
+
+from __future__ import annotations
+
+import time as _time
+
+import numpy as np
+import pandas as pd
+
+from ..constants import ENG
+from ..errors import SimulationError
+from .allocation import _Allocator, allocate
+from .clutches import EVENT_COLUMNS, Clutches
+from .config import SimConfig
+from .driver import Driver, Reference
+from .engine_control import EngineControl
+from .gearbox import Gearbox, integrate_step
+from .policy import Policy
+from .recorder import Recorder
+from .results import SimResult
+from .state import SimState
+from .summary import build_frame, energy_balance, engine_fuel, equivalent_fuel, summarise
+from .supervisor import Supervisor
+
+__all__ = ["simulate"]
+
+
+def _mg_bound(mg, w: float) -> float:
+    """Torque limit [N m] of an MG at speed ``w`` [rad/s]: its torque or its power limit."""
+    aw = abs(w)
+    if aw * mg.max_torque_nm_abs > mg.max_power_w:
+        return mg.max_power_w / aw
+    return mg.max_torque_nm_abs
+
+
+def simulate(topology, cycle, policy: Policy, powertrain=None, config: SimConfig | None = None,
+             progress=None) -> SimResult:
+    """Run the forward closed-loop simulation of a cycle under a policy.
+
+    Parameters
+    ----------
+    topology : Topology
+    cycle : DriveCycle
+        Reference speed [m/s], linearly interpolated between samples, and grade [rad].
+    policy : Policy
+        Supervisory controller (:class:`~hevpg_modes.simulation.policy.TimeTablePolicy`
+        or :class:`~hevpg_modes.simulation.policy.StateFeedbackPolicy`).
+    powertrain : Powertrain, optional
+        Components (default: the bundled thesis vehicle).
+    config : SimConfig, optional
+    progress : callable, optional
+        Called with the fraction done, about once a simulated second.
+
+    Returns
+    -------
+    SimResult
+
+    Notes
+    -----
+    Fuel is accounted as ``hevpg dp`` does: engine fuel plus the equivalent
+    fuel of the net SoC change (:func:`hevpg_modes.accounting.equivalent_fuel_g`).
+    """
+    from ..components.params import load_powertrain
+
+    wall0 = _time.perf_counter()
+    cfg = config or SimConfig()
+    pt = powertrain or load_powertrain()
+    veh, dt = pt.vehicle, cfg.dt_s
+    gb = Gearbox(topology, cfg.free_node_inertia_kg_m2)
+    alloc = _Allocator(gb, cfg, {k: float(v) for k, v in topology.inertias_kg_m2.items()})
+    ref = Reference(cycle, veh, dt)
+    w_to_v = veh.tyre_radius_m / veh.final_drive_ratio
+    supervisor = Supervisor(policy, gb, pt, cfg, 1.2 * max(ref.top_speed_m_s, 1.0) / w_to_v)
+    modes = supervisor.modes
+    sim = SimState(gb.state(modes[0][0].clutches) if modes else gb.state(()), None)
+    sim.xi = np.zeros(sim.gear.n_free)
+    clutches = Clutches(gb, sim, cfg, w_to_v)
+    driver, engine = Driver(veh, cfg), EngineControl(pt.engine, cfg, ref.t0)
+    recorder = Recorder(ref.n_steps, pt, dt)
+    steps_per_chunk = max(1, int(round(cfg.soc_update_s / dt)))
+    for k in range(ref.n_steps):
+        t, v_ref = ref.time_s[k], ref.speed_m_s[k]
+        speeds = sim.speeds()
+        t_dem = driver.demand(v_ref, ref.accel_m_s2[k], ref.road_load_n[k], speeds[0] * w_to_v)
+        req = supervisor.request(k, t, speeds[0] * w_to_v, t_dem, recorder.soc, speeds, clutches)
+        req_state = modes[req][0]
+        running = modes[req][1] and engine.running(speeds[1]) and not sim.gear.locked[ENG]
+        clutches.request(t, req_state, running, lambda st, w_out=speeds[0]: supervisor.speeds_ok(st, w_out))
+        if req_state is clutches.target:
+            supervisor.mode_idx = req
+        if clutches.syncing:
+            clutches.synchronise(t)
+            speeds = sim.speeds()  # a lock may have changed the state: the speeds in its coordinates
+        state, xi, sp = sim.gear, sim.xi, supervisor.setpoint
+        # during synchronisation mode_idx is already the target's: an engine that the target stops
+        # is cut at once, one that it keeps running stays fuelled
+        command = engine.step(t, sp, state, supervisor.engine_on and not state.locked[ENG], speeds[1])
+        v = speeds[0] * w_to_v
+        t_road = ref.road_load.force(v, ref.grade_force_n[ref.segment[k]]) * veh.tyre_radius_m / veh.final_drive_ratio
+        fine_sync = clutches.fine_approach(speeds[1], engine.w_max)
+        a = allocate(alloc, state, xi, sp, clutches.syncing, fine_sync, command, t_dem, t_road, speeds,
+                     (_mg_bound(pt.mg1, speeds[2]), _mg_bound(pt.mg2, speeds[3])))
+        shortfall = max(t_dem - a.delivered_nm - a.brake_nm, 0.0) if not a.stopped else 0.0
+        xi_new, w_new, hold, engine_hold, stop_torque = integrate_step(state, xi, a.torques, dt, a.stopped)
+        engine.update(command, a.saturated)
+        driver.update(a.delivered_nm, a.brake_nm, a.stopped)
+        recorder.record(k, t, v_ref, v, driver.force_cmd_n, t_dem, a, shortfall, t_road, command.fuelled, speeds,
+                        state.label, req_state.label, bool(clutches.syncing), w_new, hold, engine_hold,
+                        stop_torque)
+        sim.xi = xi_new
+        if not np.all(np.isfinite(xi_new)) or abs(float(xi_new @ xi_new)) > 1e12:
+            raise SimulationError(f"simulation diverged at t = {t:.2f} s in clutch state {state.label}")
+        if (k + 1) % steps_per_chunk == 0:
+            recorder.finish_chunk(k + 1)
+            if progress is not None:
+                progress((k + 1) / ref.n_steps)
+    recorder.finish_chunk(ref.n_steps)
+    return _result(topology, cycle, policy, pt, cfg, gb, recorder, sim, clutches, wall0)
+
+
+def _result(topology, cycle, policy, pt, cfg, gb, recorder: Recorder, sim: SimState, clutches: Clutches,
+            wall0: float) -> SimResult:
+    """Frame, fuel, energy balance and summary of a finished run."""
+    rec, dt = recorder.rec, cfg.dt_s
+    frame = build_frame(topology, gb, rec, recorder.battery_power_w, recorder.soc_trace, recorder.state_codes)
+    fuel = engine_fuel(pt.engine, rec)
+    frame["fuel_rate_g_s"] = fuel
+    fuel_g = float(fuel.sum() * dt)
+    ke_final = gb.state(sim.gear.clutches).kinetic_energy_j(sim.xi)
+    energy = energy_balance(rec, recorder.battery_power_w, dt, fuel_g, pt.engine.lower_heating_value_j_kg,
+                            clutches.loss_j, ke_final)
+    events = pd.DataFrame(clutches.events, columns=EVENT_COLUMNS)
+    summary = {"topology": topology.name, "cycle": getattr(cycle, "name", "cycle"), "policy": policy.kind,
+               **summarise(frame, events, energy, rec, policy, dt, fuel_g, equivalent_fuel(pt, recorder.soc),
+                           recorder.soc),
+               "runtime_s": _time.perf_counter() - wall0}
+    return SimResult(frame=frame, summary=summary, events=events, energy=energy)

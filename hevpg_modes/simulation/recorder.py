@@ -1,0 +1,107 @@
+"""Per-step records of a run, and the battery's SoC evaluated in vectorised blocks."""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["Recorder", "RECORD_COLUMNS"]
+
+#: The quantities recorded at every step (``*_end``: speeds at the end of the step).
+RECORD_COLUMNS = (
+    "time_s", "ref_speed_m_s", "speed_m_s", "wheel_force_demand_n", "output_torque_demand_nm",
+    "output_torque_nm", "brake_torque_nm", "shortfall_nm", "road_load_torque_nm", "engine_on",
+    "engine_speed_rad_s", "engine_torque_nm", "mg1_speed_rad_s", "mg1_torque_nm", "mg2_speed_rad_s",
+    "mg2_torque_nm", "output_speed_rad_s", "state_code", "request_code", "synchronising",
+    "w_out_end", "w_e_end", "w_1_end", "w_2_end", "ext_torque_nm", "hold_loss_j", "engine_hold_loss_j",
+    "engine_stop_torque_nm", "soc_seen",
+)
+
+
+def _mg_electrical(mg, speed, torque):
+    """Electrical power [W]; torques are within limits by construction, speeds may leave the map."""
+    p = mg.electrical_power_w(speed, torque)
+    bad = ~np.isfinite(p)
+    if np.any(bad):
+        # outside the speed range (an idling MG overspeeding) or a hair over a limit: clip and evaluate
+        ws = np.clip(speed, mg.min_speed_rad_s, mg.max_speed_rad_s)
+        lim = np.nan_to_num(mg.max_torque_nm(ws))
+        ts = np.clip(torque, -lim, lim)
+        p2 = speed * torque + np.nan_to_num(mg.loss_w(ws, ts))
+        p = np.where(bad, p2, p)
+    return p
+
+
+class Recorder:
+    """Arrays of one run, one entry per step, and the SoC they imply.
+
+    Parameters
+    ----------
+    n_steps : int
+    powertrain : Powertrain
+        MG loss maps and battery model (the SoC is advanced block by block).
+    dt_s : float [s]
+    """
+
+    def __init__(self, n_steps: int, powertrain, dt_s: float):
+        self.n_steps = n_steps
+        self.rec = {c: np.zeros(n_steps) for c in RECORD_COLUMNS}
+        self.mgs = (powertrain.mg1, powertrain.mg2)
+        self.battery = powertrain.battery
+        self.dt = dt_s
+        self.battery_power_w = np.zeros(n_steps)
+        self.soc_trace = np.zeros(n_steps)
+        self.soc = float(powertrain.initial_soc)
+        self.chunk_start = 0
+        self.state_codes: dict[str, int] = {}
+
+    def code(self, label: str) -> int:
+        """Integer code of a clutch-state label (in order of first appearance)."""
+        if label not in self.state_codes:
+            self.state_codes[label] = len(self.state_codes)
+        return self.state_codes[label]
+
+    def finish_chunk(self, end: int) -> None:
+        """Battery power and SoC of the steps recorded since the last call, up to ``end``."""
+        if end <= self.chunk_start:
+            return
+        rec = self.rec
+        sl = slice(self.chunk_start, end)
+        p = np.zeros(end - self.chunk_start)
+        for mg, wc, tc, we in ((self.mgs[0], "mg1_speed_rad_s", "mg1_torque_nm", "w_1_end"),
+                               (self.mgs[1], "mg2_speed_rad_s", "mg2_torque_nm", "w_2_end")):
+            w_mid = 0.5 * (rec[wc][sl] + rec[we][sl])
+            p += _mg_electrical(mg, w_mid, rec[tc][sl])
+        self.battery_power_w[sl] = p
+        dsoc = np.nan_to_num(self.battery.soc_change(self.soc, p, self.dt))
+        self.soc_trace[sl] = self.soc + np.cumsum(dsoc) - dsoc
+        self.soc = float(self.soc + dsoc.sum())
+        self.chunk_start = end
+
+    def record(self, k: int, t: float, v_ref: float, v: float, force_cmd_n: float, t_dem: float, alloc,
+               shortfall: float, t_road: float, fuelled: bool, speeds: tuple, state_label: str,
+               request_label: str, synchronising: bool, w_end, hold_j: float, engine_hold_j: float,
+               engine_stop_torque_nm: float) -> None:
+        """Store step ``k`` (speeds at its start, torques over it, ``w_end`` at its end)."""
+        R = self.rec
+        T = alloc.torques
+        R["time_s"][k] = t
+        R["ref_speed_m_s"][k] = v_ref
+        R["speed_m_s"][k] = v
+        R["wheel_force_demand_n"][k] = force_cmd_n
+        R["output_torque_demand_nm"][k] = t_dem
+        R["output_torque_nm"][k] = alloc.delivered_nm if not alloc.stopped else 0.0
+        R["brake_torque_nm"][k] = alloc.brake_nm
+        R["shortfall_nm"][k] = shortfall
+        R["road_load_torque_nm"][k] = t_road
+        R["engine_on"][k] = fuelled
+        R["output_speed_rad_s"][k], R["engine_speed_rad_s"][k], R["mg1_speed_rad_s"][k], \
+            R["mg2_speed_rad_s"][k] = speeds
+        R["ext_torque_nm"][k], R["engine_torque_nm"][k], R["mg1_torque_nm"][k], R["mg2_torque_nm"][k] = T
+        R["state_code"][k] = self.code(state_label)
+        R["request_code"][k] = self.code(request_label)
+        R["synchronising"][k] = synchronising
+        R["w_out_end"][k], R["w_e_end"][k], R["w_1_end"][k], R["w_2_end"][k] = w_end
+        R["hold_loss_j"][k] = hold_j
+        R["engine_hold_loss_j"][k] = engine_hold_j
+        R["engine_stop_torque_nm"][k] = engine_stop_torque_nm
+        R["soc_seen"][k] = self.soc

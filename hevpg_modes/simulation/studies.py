@@ -1,0 +1,161 @@
+"""Studies around the simulation: the policy to execute (DP or rule), one run by names, the five presets."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import pandas as pd
+
+from ..constants import THESIS_PRESETS
+from ..thesis_tables import thesis_table_4_1
+from ..topology import Topology
+from .config import SimConfig
+from .loop import simulate
+
+__all__ = ["DEFAULT_DP_SHIFT_COST_G", "policy_frame", "run_simulation", "simulate_all", "format_all_table"]
+
+#: Fixed cost per change of operating mode given to the DP whose result the
+#: simulation executes [g]: without it the optimum switches mode almost every
+#: second (tens of clutch shifts and engine starts over US06), which no clutch
+#: synchronisation (~1-2 s) or engine start (~1 s) can follow; with it the DP's
+#: fuel changes by ~0.5% (docs/simulation.md §4).
+DEFAULT_DP_SHIFT_COST_G = 1.0
+
+
+def policy_frame(topology, cycle, policy="dp", powertrain=None, dp_shift_cost_g: float = DEFAULT_DP_SHIFT_COST_G,
+                 dp_options: dict | None = None):
+    """The policy frame to simulate, and the DP result when it comes from the DP.
+
+    Parameters
+    ----------
+    topology, cycle
+        As :func:`simulate`.
+    policy : {"dp", "rule"}, path, or DataFrame
+        ``"dp"``: run :func:`hevpg_modes.dp.run_dp` (charge-sustaining, with
+        ``dp_shift_cost_g``); ``"rule"``: :func:`hevpg_modes.policy.rule_policy_frame`;
+        a path: a CSV written by ``hevpg dp --out``; a DataFrame: used as is.
+    dp_options : dict, optional
+        More keyword arguments of ``run_dp``.
+
+    Returns
+    -------
+    (pandas.DataFrame, DPResult or None)
+    """
+    from .policy import load_policy_frame, rule_policy_frame
+
+    if isinstance(policy, pd.DataFrame):
+        return policy, None
+    if isinstance(policy, str) and policy == "dp":
+        from ..dp import run_dp
+
+        options = {"shift_cost_g": dp_shift_cost_g, **(dp_options or {})}
+        result = run_dp(topology, cycle, powertrain, **options)
+        return result.frame, result
+    if isinstance(policy, str) and policy == "rule":
+        return rule_policy_frame(topology, cycle, powertrain), None
+    return load_policy_frame(policy), None
+
+
+def run_simulation(topology, cycle="us06", policy="dp", supervisor: str = "table", powertrain=None,
+                   config: SimConfig | None = None, dp_shift_cost_g: float = DEFAULT_DP_SHIFT_COST_G,
+                   progress=None):
+    """Load what is named, build the policy, simulate; return ``(SimResult, DPResult or None)``.
+
+    ``topology`` and ``cycle`` may be names (presets, bundled cycles) or
+    objects; ``supervisor`` is ``"table"`` (the thesis's time-indexed table)
+    or ``"feedback"`` (state-feedback map), see :mod:`hevpg_modes.policy`.
+    """
+    from ..components.params import load_powertrain
+    from ..cycles import load_cycle
+    from ..topology import load_topology
+    from .policy import make_policy
+
+    if not isinstance(topology, Topology):
+        topology = load_topology(topology)
+    if isinstance(cycle, str):
+        cycle = load_cycle(cycle)
+    powertrain = powertrain or load_powertrain()
+    frame, dp_result = policy_frame(topology, cycle, policy, powertrain, dp_shift_cost_g)
+    pol = make_policy(frame, topology, supervisor)
+    result = simulate(topology, cycle, pol, powertrain, config, progress=progress)
+    if dp_result is not None:
+        result.summary["dp_total_fuel_g"] = float(dp_result.totals["total_fuel_g"])
+        result.summary["dp_soc_final"] = float(dp_result.totals["soc_final"])
+        result.summary["fuel_vs_dp_percent"] = 100.0 * (
+            result.summary["total_fuel_g"] / dp_result.totals["total_fuel_g"] - 1.0)
+    return result, dp_result
+
+
+def simulate_all(cycle="us06", topologies: Sequence[str] | None = None, supervisor: str = "table",
+                 powertrain=None, config: SimConfig | None = None,
+                 dp_shift_cost_g: float = DEFAULT_DP_SHIFT_COST_G, log=None) -> tuple[pd.DataFrame, dict]:
+    """Simulate the presets under their DP policies; one row each beside the DP and Table 4.1.
+
+    Returns
+    -------
+    (pandas.DataFrame, dict)
+        The table, and ``{topology: SimResult}``.  Presets that are not
+        installed are skipped (and logged).
+    """
+    from ..topology import preset_names
+
+    names = list(topologies) if topologies else [p for p in THESIS_PRESETS if p in preset_names()]
+    missing = [p for p in THESIS_PRESETS if topologies is None and p not in preset_names()]
+    if missing and log:
+        log(f"presets not installed, skipped: {missing}")
+    thesis = thesis_table_4_1()
+    rows, results = [], {}
+    for name in names:
+        if log:
+            log(f"simulate: {name} ...")
+        res, dp = run_simulation(name, cycle, "dp", supervisor, powertrain, config, dp_shift_cost_g)
+        s = res.summary
+        results[name] = res
+        row = {
+            "topology": name,
+            "speed_rms_kmh": s["speed_rms_kmh"],
+            "speed_max_error_kmh": s["speed_max_error_kmh"],
+            "speed_rms_followable_kmh": s["speed_rms_followable_kmh"],
+            "shortfall_s": s["shortfall_s"],
+            "torque_tracking_rms_nm": s["torque_tracking_rms_nm"],
+            "engine_fuel_g": s["engine_fuel_g"],
+            "equivalent_fuel_g": s["equivalent_fuel_g"],
+            "total_fuel_g": s["total_fuel_g"],
+            "dp_total_fuel_g": s["dp_total_fuel_g"],
+            "fuel_vs_dp_percent": s["fuel_vs_dp_percent"],
+            "soc_final": s["soc_final"],
+            "dp_soc_final": s["dp_soc_final"],
+            "clutch_events": s["clutch_events"],
+            "dp_clutch_shifts": int(dp.totals.get("clutch_shifts", 0)),
+            "runtime_s": s["runtime_s"],
+        }
+        if name in thesis.index:
+            th = thesis.loc[name]
+            row.update({
+                "thesis_total_fuel_g": th["total_fuel"],
+                "thesis_soc_final": th["final_soc"] / 100.0,
+                "thesis_speed_rms_printed": th["speed_tracking_rms"],
+                "thesis_torque_error_nm": th["torque_tracking_error"],
+            })
+        rows.append(row)
+    return pd.DataFrame(rows), results
+
+
+def format_all_table(table: pd.DataFrame) -> str:
+    """Plain-text form of :func:`simulate_all`'s table."""
+    cols = [("topology", "topology", "{}"), ("speed_rms_kmh", "RMS km/h", "{:.2f}"),
+            ("speed_rms_followable_kmh", "RMS foll.", "{:.2f}"), ("speed_max_error_kmh", "max km/h", "{:.1f}"),
+            ("shortfall_s", "short s", "{:.1f}"), ("total_fuel_g", "sim g", "{:.1f}"),
+            ("dp_total_fuel_g", "DP g", "{:.1f}"), ("fuel_vs_dp_percent", "sim-DP %", "{:+.1f}"),
+            ("soc_final", "SoC", "{:.3f}"), ("dp_soc_final", "DP SoC", "{:.3f}"),
+            ("clutch_events", "clutch", "{}"), ("thesis_total_fuel_g", "T4.1 g", "{:.1f}"),
+            ("thesis_soc_final", "T4.1 SoC", "{:.3f}"), ("thesis_speed_rms_printed", "T4.1 RMS*", "{:.2f}")]
+    cols = [c for c in cols if c[0] in table.columns]
+    head = [h for _, h, _ in cols]
+    body = [[(fmt.format(r[k]) if r[k] == r[k] else "-") for k, _, fmt in cols] for _, r in table.iterrows()]
+    widths = [max(len(h), *(len(b[i]) for b in body)) if body else len(h) for i, h in enumerate(head)]
+    lines = ["  ".join(h.rjust(w) for h, w in zip(head, widths))]
+    lines += ["  ".join(c.rjust(w) for c, w in zip(b, widths)) for b in body]
+    lines.append("sim g / DP g: engine + equivalent fuel of the net SoC change (thesis accounting); "
+                 "T4.1: thesis Table 4.1 (*RMS as printed, 'm/s').")
+    return "\n".join(lines)

@@ -1,0 +1,171 @@
+"""Supervisor: the mode and set-point from the policy, executable-mode fallback and engine-start deferral.
+
+Between the policy and the inner controllers: a requested mode whose tied
+speeds are out of range (or whose synchronisation keeps failing) is replaced
+by an executable engine-off mode, and an engine start that can only be cranked
+through the wheels is deferred while the current engine-off mode can meet the
+driver's demand (:mod:`hevpg_modes.simulation.capability`).
+"""
+
+from __future__ import annotations
+
+import math
+
+from ..constants import ENG, MG1, MG2
+from .capability import capability_tables
+from .clutches import Clutches
+from .config import SimConfig
+from .gearbox import Gearbox, GearState
+from .policy import Policy
+from .shifting import actuation_deficit, plan_shift, simple_shift
+
+__all__ = ["Supervisor"]
+
+
+class Supervisor:
+    """Mode choice of one run.
+
+    Parameters
+    ----------
+    policy : Policy
+    gearbox : Gearbox
+    powertrain : Powertrain
+        Component speed ranges (and the capability tables for start deferral).
+    config : SimConfig
+    top_output_speed_rad_s : float [rad/s]
+        Top of the capability tables' output-speed grid.
+    """
+
+    def __init__(self, policy: Policy, gearbox: Gearbox, powertrain, config: SimConfig,
+                 top_output_speed_rad_s: float):
+        self.policy = policy
+        self.gb = gearbox
+        self.cfg = config
+        eng = powertrain.engine
+        self.w_min_on, self.w_max_e = eng.min_speed_on_rad_s, eng.max_speed_rad_s
+        self.mg_range = [(mg.min_speed_rad_s, mg.max_speed_rad_s) for mg in (powertrain.mg1, powertrain.mg2)]
+        self.modes = [(gearbox.state(c), on) for c, on in policy.modes]
+        self.ev_order = sorted(range(len(self.modes)), key=lambda i: (self.modes[i][1], i))
+        self.mode_of = {(st.clutches, on): i for i, (st, on) in enumerate(self.modes)}
+        self.caps = {}
+        if config.start_deferral_s > 0.0:
+            self.caps = {(tab.clutches, tab.engine_on): tab
+                         for tab in capability_tables(gearbox.topology, powertrain, top_output_speed_rad_s)}
+        self.every = max(1, int(round(config.supervisor_period_s / config.dt_s)))
+        self.alpha = config.dt_s / (config.supervisor_period_s + config.dt_s)
+        self.speed_filt, self.demand_filt = 0.0, 0.0
+        self.setpoint = None
+        self.mode_idx = 0
+        self.deferral_t0 = None
+        self.deferral_last = -1e9
+        policy.reset()
+
+    @property
+    def engine_on(self) -> bool:
+        """The mode held wants the engine fuelled."""
+        return self.modes[self.mode_idx][1]
+
+    def speeds_ok(self, st: GearState, w_out: float, engine_on: bool = False) -> bool:
+        """Speeds tied to the output within the components' ranges (a fuelled engine within its fuelled range)."""
+        for c in (ENG, MG1, MG2):
+            ratio = st.tied_ratio[c]
+            if ratio is None or st.locked[c]:
+                continue
+            w = ratio * w_out
+            if c == ENG:
+                if w > self.w_max_e or (engine_on and w < self.w_min_on):
+                    return False
+            elif not (self.mg_range[c - MG1][0] <= w <= self.mg_range[c - MG1][1]):
+                return False
+        return True
+
+    def feasible(self, i: int, w_out: float) -> bool:
+        """Mode ``i`` can be executed at this output speed [rad/s]."""
+        st, on = self.modes[i]
+        return self.speeds_ok(st, w_out, on)
+
+    def request(self, k: int, t: float, v: float, t_dem: float, soc: float, speeds: tuple,
+                clutches: Clutches) -> int:
+        """The mode to request at step ``k``.
+
+        Parameters
+        ----------
+        k : int
+            Step index (the policy is evaluated every ``supervisor_period_s``).
+        t : float [s]
+        v : float [m/s]
+            Vehicle speed.
+        t_dem : float [N m]
+            Driver's output torque demand.
+        soc : float
+            State of charge seen by the supervisor.
+        speeds : tuple of float [rad/s]
+            Output, engine, MG1, MG2 speeds.
+        clutches : Clutches
+            The clutch state, the synchronisation under way, the blocked states.
+
+        Returns
+        -------
+        int
+            Index of the mode in ``policy.modes``.
+        """
+        alpha = self.alpha
+        self.speed_filt += alpha * (v - self.speed_filt)
+        self.demand_filt += alpha * (t_dem - self.demand_filt)
+        if k % self.every == 0:
+            self.setpoint = self.policy.setpoint(t, self.speed_filt, self.demand_filt, soc)
+        w_out, w_e = speeds[0], speeds[1]
+        req = self.setpoint.mode
+        if not self.feasible(req, w_out) or clutches.blocked(self.modes[req][0].label, t):
+            # out of range, or a state whose synchronisation keeps failing: the most used
+            # executable engine-off mode instead
+            req = next((i for i in self.ev_order if self.feasible(i, w_out)
+                        and not clutches.blocked(self.modes[i][0].label, t)), self.mode_idx)
+        if self.cfg.start_deferral_s > 0.0:
+            req = self._defer_start(req, t, w_out, w_e, t_dem, clutches)
+        return req
+
+    def _shift_states(self, state: GearState, target: GearState, w_out: float) -> list:
+        """The states a shift to ``target`` (engine not running) stays in: those it synchronises in, and the target."""
+        gb = self.gb
+        steps = plan_shift(gb.state, state.clutches, target.clutches, False, lambda x: self.speeds_ok(x, w_out)) \
+            if self.cfg.shift_planning else simple_shift(state, target)
+        clutches, visited = set(state.clutches), []
+        for step in steps:
+            if step.kind == "engage":
+                visited.append(gb.state(tuple(sorted(clutches))))
+                clutches |= set(step.clutches)
+            else:
+                clutches -= set(step.clutches)
+        return visited + [target]
+
+    def _capability(self, i: int, w_out: float) -> float:
+        st, on = self.modes[i]
+        tab = self.caps.get((st.clutches, on))
+        return tab.max_output_torque(w_out) if tab is not None else -math.inf
+
+    def _defer_start(self, req: int, t: float, w_out: float, w_e: float, demand_nm: float,
+                     clutches: Clutches) -> int:
+        """Engine-start deferral: a start that must be cranked in an under-actuated state (its crank
+        torque comes out of the wheel torque) waits, in the current engine-off mode, for a moment of
+        low demand -- as long as that mode can give the driver's torque, at most start_deferral_s in
+        all (a start withdrawn and asked again within that time does not get a new allowance)."""
+        cfg = self.cfg
+        st, on = self.modes[req]
+        state = clutches.sim.gear
+        if self.w_min_on <= w_e <= self.w_max_e or t - self.deferral_last > cfg.start_deferral_s:
+            self.deferral_t0 = None  # the engine runs, or no start has been deferred for a while
+        cur = self.mode_of.get((state.clutches, False))
+        if not on or st is state or clutches.syncing or cur is None or self.modes[self.mode_idx][1]:
+            # nothing to start, a shift under way, or a start (crank) already begun
+            return req
+        # the crank runs from the request on, through every state the shift visits
+        if not any(actuation_deficit(x, engine_running=False) for x in self._shift_states(state, st, w_out)):
+            return req
+        if self.deferral_t0 is None:
+            self.deferral_t0 = t
+        if (t - self.deferral_t0 < cfg.start_deferral_s and demand_nm > cfg.start_deferral_demand_nm
+                and self._capability(cur, w_out) >= demand_nm and self.feasible(cur, w_out)):
+            self.deferral_last = t
+            return cur
+        return req
