@@ -202,12 +202,42 @@ class EnergyCountingBattery(Battery):
         return self.capacity_wh * 3600.0
 
     def internal_power_w(self, terminal_power_w, soc=None):
+        """Power taken from the stored energy [W] for a terminal power.
+
+        Parameters
+        ----------
+        terminal_power_w : array_like [W]
+            Positive = discharge.
+        soc : array_like [-]
+            State of charge, optional (only its shape is used: the model is lossless).
+
+        Returns
+        -------
+        ndarray [W]
+            NaN outside the power limits; equal to the terminal power inside them.
+        """
         power = np.asarray(terminal_power_w, dtype=float)
         if soc is not None:
             power = np.broadcast_arrays(power, np.asarray(soc, dtype=float))[0]
         return np.where(self.within_power_limits(power), power, np.nan)
 
     def soc_change(self, soc, terminal_power_w, dt_s):
+        """State-of-charge change over one step [-] (negative when discharging).
+
+        Parameters
+        ----------
+        soc : array_like [-]
+            SoC at the start of the step.
+        terminal_power_w : array_like [W]
+            Constant terminal power over the step, positive = discharge.
+        dt_s : float or array_like [s]
+            Step length.
+
+        Returns
+        -------
+        ndarray [-]
+            NaN outside the power limits.
+        """
         soc, power = np.broadcast_arrays(np.asarray(soc, dtype=float), np.asarray(terminal_power_w, dtype=float))
         return -self.internal_power_w(power) * np.asarray(dt_s, dtype=float) / self.capacity_j
 
@@ -346,6 +376,20 @@ class InternalResistanceBattery(Battery):
         return np.where(feasible, current, np.nan)
 
     def internal_power_w(self, terminal_power_w, soc):
+        """Power taken from the stored energy [W] for a terminal power.
+
+        Parameters
+        ----------
+        terminal_power_w : array_like [W]
+            Positive = discharge.
+        soc : array_like [-]
+            State of charge (sets V_oc and R).
+
+        Returns
+        -------
+        ndarray [W]
+            NaN outside the power limits or where the power cannot be delivered.
+        """
         power, soc = np.broadcast_arrays(np.asarray(terminal_power_w, dtype=float), np.asarray(soc, dtype=float))
         return self.open_circuit_voltage(soc) * self.current_a(power, soc)
 
@@ -367,5 +411,21 @@ class InternalResistanceBattery(Battery):
         return self.resistance(soc) * current * current
 
     def soc_change(self, soc, terminal_power_w, dt_s):
+        """State-of-charge change over one step [-] (negative when discharging).
+
+        Parameters
+        ----------
+        soc : array_like [-]
+            SoC at the start of the step.
+        terminal_power_w : array_like [W]
+            Constant terminal power over the step, positive = discharge.
+        dt_s : float or array_like [s]
+            Step length.
+
+        Returns
+        -------
+        ndarray [-]
+            NaN outside the power limits or where the power cannot be delivered.
+        """
         soc, power = np.broadcast_arrays(np.asarray(soc, dtype=float), np.asarray(terminal_power_w, dtype=float))
         return -self.current_a(power, soc) * np.asarray(dt_s, dtype=float) / self.capacity_c

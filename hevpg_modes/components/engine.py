@@ -545,7 +545,18 @@ class ThesisQuinticEngine(_ThesisFullLoadEngine):
 
     @staticmethod
     def fuel_per_cycle_mm3(speed_rad_s, torque_nm):
-        """The printed quintic ``q(n, T)`` [mm³/cycle], n = speed in rpm (no bounds)."""
+        """The printed quintic ``q(n, T)`` [mm³/cycle], n = speed in rpm (no bounds).
+
+        Parameters
+        ----------
+        speed_rad_s : array_like [rad/s]
+            Converted to rpm before the polynomial is evaluated.
+        torque_nm : array_like [N·m]
+
+        Returns
+        -------
+        ndarray [mm³/cycle]
+        """
         n = np.asarray(speed_rad_s, dtype=float) / RPM
         torque = np.asarray(torque_nm, dtype=float)
         q = np.zeros(np.broadcast(n, torque).shape)
@@ -682,6 +693,17 @@ class MapEngine(Engine):
         return cls(speeds, torques, fuel, **parameters)
 
     def max_torque_nm(self, speed_rad_s):
+        """Full-load torque [N·m]: the given curve, or the grid's step curve.
+
+        Parameters
+        ----------
+        speed_rad_s : array_like [rad/s]
+
+        Returns
+        -------
+        ndarray [N·m]
+            NaN outside ``[0, max_speed_rad_s]`` and outside the curve's speeds.
+        """
         speed = np.asarray(speed_rad_s, dtype=float)
         grid_top = self.torque_grid_nm[-1]
         if self.max_torque_curve_nm is not None:
