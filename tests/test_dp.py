@@ -7,25 +7,20 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from test_candidates import ONE_PG_NO_BRAKE, PRIUS, TWO_PG
 
-from hevpg_modes.candidates import GRIDS
+from hevpg_modes.accounting import (
+    CHARGE_DISCHARGE_FACTOR,
+    EQUIVALENT_ENGINE_EFFICIENCY,
+    FUEL_LHV_J_KG,
+    equivalent_fuel_g,
+)
 from hevpg_modes.cli import main
 from hevpg_modes.components.battery import InternalResistanceBattery
 from hevpg_modes.cycles import DriveCycle, load_cycle
-from hevpg_modes.dp import (
-    CHARGE_DISCHARGE_FACTOR,
-    EQUIVALENT_ENGINE_EFFICIENCY,
-    FRAME_COLUMNS,
-    FUEL_LHV_J_KG,
-    DPOptionError,
-    equivalent_fuel_g,
-    rule_based,
-    run_dp,
-)
-from hevpg_modes.errors import InfeasibleCycleError
+from hevpg_modes.dp import FRAME_COLUMNS, rule_based, run_dp
+from hevpg_modes.errors import DPOptionError, InfeasibleCycleError
 from hevpg_modes.topology import make_topology
-
-from test_candidates import ONE_PG_NO_BRAKE, PRIUS, TWO_PG
 
 #: Equivalence factor of the thesis's accounting [g/J].
 LAMBDA_G_PER_J = CHARGE_DISCHARGE_FACTOR / (EQUIVALENT_ENGINE_EFFICIENCY * FUEL_LHV_J_KG) * 1e3
@@ -149,7 +144,7 @@ def test_energy_bookkeeping_per_step(sustain_2pg, powertrain):
 
 
 def test_frame_is_the_simulation_input(sustain_2pg):
-    from hevpg_modes.policy import POLICY_COLUMNS
+    from hevpg_modes.simulation.policy import POLICY_COLUMNS
 
     f = sustain_2pg.frame
     for column in FRAME_COLUMNS + tuple(POLICY_COLUMNS):
