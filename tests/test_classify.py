@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 import sympy as sp
 from hypothesis import HealthCheck, given, settings
+from strategies import PRIUS, topology_and_state
 
 from hevpg_modes.classify import (
     INFEASIBLE,
@@ -16,9 +17,6 @@ from hevpg_modes.classify import (
     classify_topology,
 )
 from hevpg_modes.topology import make_topology
-
-from strategies import PRIUS, topology_and_state
-
 
 # Output on C2 (linked to R1), a brakeable ring R2 and a ring-to-sun clutch R2-S1.
 TWO_PG = make_topology(

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import sympy as sp
 from hypothesis import HealthCheck, given, settings
+from strategies import PRIUS, topology_and_state
 
 from hevpg_modes.dynamics import (
     EPSILON,
@@ -15,9 +16,6 @@ from hevpg_modes.dynamics import (
     transition_matrices,
 )
 from hevpg_modes.topology import make_topology
-
-from strategies import PRIUS, topology_and_state
-
 
 FINITE_EPS = sp.Rational(1, 7)
 

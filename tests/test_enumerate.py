@@ -314,7 +314,7 @@ def test_useful_states_reclassify_identically_1pg(result_1pg):
     checked = 0
     for r in result_1pg.results:
         states = _reclassify(spec, result_1pg, r, [t for t, _, _ in r.rows])
-        for (text, count, kc), state in zip(r.rows, states):
+        for (_text, _count, kc), state in zip(r.rows, states):
             assert state.status == USEFUL
             assert (state.dof, state.mode_type) == (kc.dof, kc.mode_type)
             checked += 1
@@ -327,7 +327,7 @@ def test_useful_states_reclassify_identically_2pg_sample(result_2pg):
     checked = 0
     for r in rng.sample(result_2pg.results, 10):
         rows = rng.sample(r.rows, min(8, len(r.rows)))
-        for (text, count, kc), state in zip(rows, _reclassify(spec, result_2pg, r, [t for t, _, _ in rows])):
+        for (_text, _count, kc), state in zip(rows, _reclassify(spec, result_2pg, r, [t for t, _, _ in rows])):
             assert state.status == USEFUL
             assert (state.dof, state.mode_type) == (kc.dof, kc.mode_type)
             _compare(state, kc)
@@ -339,7 +339,7 @@ def test_useful_states_reclassify_identically_2pg_sample(result_2pg):
 def test_useful_states_reclassify_identically_2pg_all(result_2pg):
     spec = result_2pg.spec
     for r in result_2pg.results:
-        for (text, count, kc), state in zip(r.rows, _reclassify(spec, result_2pg, r, [t for t, _, _ in r.rows])):
+        for (_text, _count, kc), state in zip(r.rows, _reclassify(spec, result_2pg, r, [t for t, _, _ in r.rows])):
             assert state.status == USEFUL
             _compare(state, kc)
 
@@ -352,7 +352,7 @@ def test_useful_states_reclassify_identically_3pg_sample():
     for layout in layouts:
         r = enumeration.classify_layout(spec, layout)
         rows = rng.sample(r.rows, min(40, len(r.rows)))
-        for (text, count, kc), state in zip(rows, _reclassify(spec, None, r, [t for t, _, _ in rows])):
+        for (_text, _count, kc), state in zip(rows, _reclassify(spec, None, r, [t for t, _, _ in rows])):
             assert state.status == USEFUL
             _compare(state, kc)
 

@@ -64,12 +64,12 @@ def table_3_2():
 ROWS = table_3_2()
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def classes(name):
     return classify_topology(load_topology(name))
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def raw(name, clutches):
     return classify_state(load_topology(name), clutches)
 

@@ -61,9 +61,9 @@ from __future__ import annotations
 import argparse
 import csv
 import functools
-import os
 import itertools
 import json
+import os
 import random
 import sys
 import time
@@ -139,7 +139,7 @@ class Fast:
     __slots__ = ("N", "K", "locked", "rankK", "ginertia", "_full", "_status", "_mode", "_dof", "_A", "_sig",
                  "_active", "_own_ev", "_off", "_mg1_on", "_mg1_off")
 
-    def __init__(self, family: "FastFamily", labels):
+    def __init__(self, family: FastFamily, labels):
         g = max(labels) + 1 if labels else 0
         C = np.zeros((len(family.willis), g))
         for j, terms in enumerate(family.willis):
@@ -266,7 +266,7 @@ class FastFamily:
         self.nodes = [f"{g}.{r}" for g, _ in gears for r in "SRC"] + list(shafts)
         self.index = {n: i for i, n in enumerate(self.nodes)}
         self.willis = []  # per gear: (sun, ring, carrier) indices and coefficients
-        for j, (g, k) in enumerate(gears):
+        for _j, (g, k) in enumerate(gears):
             k = float(k)
             self.willis.append(((self.index[f"{g}.S"], 1.0), (self.index[f"{g}.R"], k), (self.index[f"{g}.C"], -(k + 1.0))))
         self.comp_node = [self.index[components[c]] for c in COMPONENTS]
@@ -478,7 +478,7 @@ def _canon_structure(spec: Spec, comps: dict, links: tuple):
         L = tuple(sorted(tuple(sorted((ren(a, p), ren(b, p)))) for a, b in links))
         parent: dict = {}
 
-        def find(x):
+        def find(x, parent=parent):
             while parent.get(x, x) != x:
                 x = parent[x]
             return x
@@ -715,7 +715,7 @@ class Searcher:
         cands = ss.candidates
         # forward check: a forced single-clutch row no candidate meets rules the case out
         uo = self.useful_only
-        for mode, c in singles:
+        for mode, _c in singles:
             if not any(ss.met([cand], mode, uo) for cand in cands):
                 return []
         leaves = []
@@ -771,7 +771,6 @@ class Searcher:
         """Per structure in ``indices``: the most rows met, deepening the number of unmet rows up to
         what could still tie the best so far (``shared``: the best over all workers).  Returns
         (best, [(key, structure index, layout, met)], states screened)."""
-        spec = self.spec
         n = len(rows_idx)
         best, leaves = -1, []
         n0 = self.n_states
@@ -910,7 +909,7 @@ def _feasible_task(args):
 # ---- ranking -----------------------------------------------------------------
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def appendix_b(name):
     """Appendix B samples of topology ``name`` with the vehicle moving: (time, speed, w_mg1, t_e, mode)."""
     out = []
@@ -1006,7 +1005,7 @@ def rank_key(spec, ss: StructureSearch, layout, names, useful_only=True, free_sl
                    and not is_redundant(ss, pairs, X, names))
     # rows of mode 6 or 9 met when read by their printed names (ids 9 and 6 of docs/modes.md)
     n_name = 0
-    for j, (mode, _, X) in enumerate(spec.rows):
+    for _j, (mode, _, X) in enumerate(spec.rows):
         if mode in (6, 9) and all(c in pairs for c in X):
             st = ss.state([pairs[c] for c in X])
             if row_met(st, 15 - mode) and not is_redundant(ss, pairs, X, names):
@@ -1137,8 +1136,9 @@ def layout_text(comps, links, clutches) -> str:
 
 
 def _inertias():
-    from hevpg_modes.topology import default_inertias
     import sympy as sp
+
+    from hevpg_modes.topology import default_inertias
 
     return default_inertias(sp.Rational(395, 100))
 
@@ -1233,7 +1233,7 @@ def validate(n: int, seed: int = 1) -> int:
     ratios = ["2", "2.6", "2.63"]
     bad = 0
     seen: dict = {}
-    for i in range(n):
+    for _i in range(n):
         ng = rng.randint(1, 3)
         gears = [(f"PG{j + 1}", rng.choice(ratios)) for j in range(ng)]
         shafts = ["OUT"] if rng.random() < 0.3 else []
@@ -1416,12 +1416,12 @@ def main(argv=None) -> int:
             t = f"{r['type']} {MODE_TYPE_NAMES.get(r['type'], '')}".strip() if r["type"] else "-"
             print(f"| {r['mode']} | {r['name']} | {r['label']} | {r['status']} | {t} | {r['off'] or '-'} "
                   f"| {r['dof']} | {r['verdict']} |")
-        print(f"\nRunners-up:")
+        print("\nRunners-up:")
         for k, ss2, lay2, _ in ranked[1:args.top]:
             print(f"- {k[:N_BOUND]}: {layout_text(ss2.comps, ss2.links, lay2)}")
         listed = {frozenset(X) for _, _, X in spec.rows}
         extra = [s for s in classes.useful() if frozenset(s.clutches) not in listed]
-        print(f"\nUseful states Table 3.2 does not list: "
+        print("\nUseful states Table 3.2 does not list: "
               + (", ".join(f"{s.label} ({s.mode_type} {s.mode_name}"
                            + (f"; engine off {s.engine_off_type}" if s.engine_off_type else "") + ")"
                            for s in extra) or "none"))
@@ -1429,7 +1429,7 @@ def main(argv=None) -> int:
             minimal = subsets_analysis(searcher, n_best, patterns)
             print("\nMinimal sets of rows that no layout in the space meets together:")
             for m in sorted(minimal, key=lambda m: (len(m), sorted(m))):
-                print(f"- " + " & ".join(f"mode {spec.rows[j][0]} ({'+'.join(sorted(spec.rows[j][2]))})"
+                print("- " + " & ".join(f"mode {spec.rows[j][0]} ({'+'.join(sorted(spec.rows[j][2]))})"
                                            for j in sorted(m)))
         print()
         if args.write:
