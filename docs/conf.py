@@ -5,7 +5,9 @@ Markdown files of this folder (myst-parser); the API reference is generated
 from the numpydoc docstrings of the package (autosummary + numpydoc).
 """
 
+import inspect
 import os
+import pkgutil
 import re
 import sys
 
@@ -34,12 +36,47 @@ exclude_patterns = ["_build", "img", "Thumbs.db", ".DS_Store"]
 myst_heading_anchors = 4
 myst_enable_extensions = ["colon_fence", "dollarmath"]
 
-# API reference: one generated page per public module (docs/api/generated/,
-# not committed, rebuilt by tools/build_docs.sh); a module's __all__ decides
+# API reference: one generated page per public module (docs/api/index.rst and
+# docs/api/generated/, not committed, rebuilt by tools/build_docs.sh); a module's __all__ decides
 # what is documented.  The module template (``_templates/autosummary``) lets
 # automodule document the members, so type aliases in __all__ need no stub page.
 templates_path = ["_templates"]
 autosummary_generate = True
+
+
+def _public_modules() -> list[str]:
+    """Every module and subpackage whose dotted name has no part starting with "_"."""
+    import hevpg_modes
+
+    names = ["hevpg_modes"]
+    for info in pkgutil.walk_packages(hevpg_modes.__path__, "hevpg_modes."):
+        # __main__ runs the CLI on import; private modules are not API.
+        if any(part.startswith("_") for part in info.name.split(".")[1:]):
+            continue
+        # A submodule shadowed by a same-named attribute of its package (e.g. a
+        # function re-exported under the module's name) cannot be reached by
+        # that dotted name; its public objects are documented via the package.
+        package, _, leaf = info.name.rpartition(".")
+        shadow = getattr(sys.modules.get(package), leaf, None)
+        if shadow is not None and not inspect.ismodule(shadow):
+            continue
+        names.append(info.name)
+    return sorted(names)
+
+
+def _write_module_list() -> None:
+    # The list is found at build time (not typed into api.md), so a module that
+    # is added, moved or renamed appears in the reference without editing it;
+    # the package's own __all__ need not name its submodules.
+    folder = os.path.join(HERE, "api")
+    os.makedirs(folder, exist_ok=True)
+    lines = ["Modules", "=======", "", ".. autosummary::", "   :toctree: generated", ""]
+    lines += [f"   {name}" for name in _public_modules()]
+    with open(os.path.join(folder, "index.rst"), "w", encoding="utf-8") as handle:
+        handle.write("\n".join(lines) + "\n")
+
+
+_write_module_list()
 autosummary_ignore_module_all = False
 autosummary_imported_members = False
 autodoc_default_options = {"members": True, "show-inheritance": True}
