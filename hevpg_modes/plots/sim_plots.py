@@ -1,7 +1,7 @@
 """Plots of a forward simulation: speed tracking, modes, engine and MG speeds and torques.
 
 Matplotlib's object-oriented API on the Agg canvas (no pyplot), as the other
-plot modules.  The input is a :class:`hevpg_modes.simulate.SimResult`.
+plot modules.  The input is a :class:`hevpg_modes.simulation.SimResult`.
 """
 
 from __future__ import annotations
