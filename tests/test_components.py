@@ -16,12 +16,11 @@ from hevpg_modes.cli import main
 from hevpg_modes.components.battery import EnergyCountingBattery, InternalResistanceBattery
 from hevpg_modes.components.engine import (
     THESIS_MAX_TORQUE_POLYNOMIAL,
-    MapEngine,
     ThesisQuinticEngine,
     WillansEngine,
     calibrate_willans,
-    export_engine_map,
 )
+from hevpg_modes.components.engine_map import MapEngine, export_engine_map
 from hevpg_modes.components.motor import LossModelMotor, MapMotor, export_motor_map, thesis_mg1, thesis_mg2
 from hevpg_modes.components.params import Powertrain, default_vehicle_file, load_powertrain
 from hevpg_modes.components.vehicle import Vehicle

@@ -53,7 +53,7 @@ KNOWN_UNDOCUMENTED: set[str] = {
     "hevpg_modes.components.engine.Engine.efficiency",
     "hevpg_modes.components.engine.Engine.fuel_power_w",
     "hevpg_modes.components.engine.Engine.max_torque_nm",
-    "hevpg_modes.components.engine.MapEngine.max_torque_nm",
+    "hevpg_modes.components.engine_map.MapEngine.max_torque_nm",
     "hevpg_modes.components.engine.ThesisQuinticEngine.fuel_per_cycle_mm3",
     "hevpg_modes.components.engine.WillansEngine.indicated_efficiency",
     "hevpg_modes.components.engine.WillansEngine.loss_torque_nm_at",

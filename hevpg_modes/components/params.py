@@ -40,7 +40,8 @@ from ..data_files import data_path
 from ..errors import ComponentError
 from ._defaults import file_default
 from .battery import Battery, EnergyCountingBattery, InternalResistanceBattery
-from .engine import Engine, MapEngine, ThesisQuinticEngine, WillansEngine
+from .engine import Engine, ThesisQuinticEngine, WillansEngine
+from .engine_map import MapEngine
 from .motor import LossModelMotor, MapMotor, MotorGenerator, thesis_mg1, thesis_mg2
 from .vehicle import Vehicle
 

@@ -1,0 +1,223 @@
+"""Tabulated engine: a fuel-rate grid read from CSV, and the writer of such grids.
+
+The map engine interpolates a fuel-rate table bilinearly (``docs/components.md``);
+:func:`export_engine_map` tabulates any :class:`~hevpg_modes.components.engine.Engine`
+into the two CSV files the map engine reads, which is how the bundled
+``willans_engine_map.csv`` was made.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from ..errors import ComponentError
+from ._defaults import file_default
+from ._grid import bilinear, read_grid_csv
+from .engine import Engine, _check_common
+
+__all__ = ["MapEngine", "export_engine_map"]
+
+
+@dataclass(frozen=True, eq=False)
+class MapEngine(Engine):
+    """Engine from a tabulated fuel-rate grid, bilinear interpolation.
+
+    Parameters
+    ----------
+    speed_grid_rad_s : array [rad/s], shape (ns,)
+        Strictly increasing grid speeds; must start at or below 0 for the
+        engine-off point to be defined (0 fuel at speed 0).
+    torque_grid_nm : array [N·m], shape (nt,)
+        Strictly increasing grid torques.
+    fuel_rate_grid_g_s : array [g/s], shape (ns, nt)
+        Fuel rate at each grid point; NaN where the engine cannot run.
+    max_torque_speed_rad_s, max_torque_curve_nm : array, optional
+        Full-load curve, linear between points.  If omitted it is derived
+        from the grid: on each speed interval, the lower of the two
+        neighbouring nodes' highest torque with finite fuel (a step curve,
+        conservative, so every admissible point has finite fuel).
+    max_speed_rad_s : float, optional
+        Defaults to the largest grid speed (never beyond it).
+    min_speed_on_rad_s, inertia_kg_m2 : float
+        As :class:`WillansEngine`.
+    lower_heating_value_j_kg : float [J/kg]
+        LHV used by :meth:`efficiency` (default 42 MJ/kg).
+    name : str
+        Label (e.g. the file the map came from).
+
+    Notes
+    -----
+    Points outside the grid are NaN: the map is never extrapolated.
+    """
+
+    speed_grid_rad_s: np.ndarray
+    torque_grid_nm: np.ndarray
+    fuel_rate_grid_g_s: np.ndarray
+    max_torque_speed_rad_s: np.ndarray | None = None
+    max_torque_curve_nm: np.ndarray | None = None
+    max_speed_rad_s: float | None = None
+    min_speed_on_rad_s: float = file_default("engine", "min_speed_on_rad_s")
+    inertia_kg_m2: float = file_default("engine", "inertia_kg_m2")
+    lower_heating_value_j_kg: float = file_default("engine", "lower_heating_value_j_kg")
+    name: str = "map"
+    _node_top_torque: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self):
+        speeds = np.asarray(self.speed_grid_rad_s, dtype=float)
+        torques = np.asarray(self.torque_grid_nm, dtype=float)
+        fuel = np.asarray(self.fuel_rate_grid_g_s, dtype=float)
+        if speeds.ndim != 1 or torques.ndim != 1 or speeds.size < 2 or torques.size < 2:
+            raise ComponentError("engine map: speed and torque grids must be 1-D with at least 2 points")
+        if np.any(np.diff(speeds) <= 0) or np.any(np.diff(torques) <= 0):
+            raise ComponentError("engine map: speed and torque grids must be strictly increasing")
+        if fuel.shape != (speeds.size, torques.size):
+            raise ComponentError(
+                f"engine map: fuel grid has shape {fuel.shape}, expected {(speeds.size, torques.size)}"
+            )
+        if np.any(fuel[np.isfinite(fuel)] < 0):
+            raise ComponentError("engine map: negative fuel rate in the grid")
+        object.__setattr__(self, "speed_grid_rad_s", speeds)
+        object.__setattr__(self, "torque_grid_nm", torques)
+        object.__setattr__(self, "fuel_rate_grid_g_s", fuel)
+        if self.max_speed_rad_s is None:
+            object.__setattr__(self, "max_speed_rad_s", float(speeds[-1]))
+        elif self.max_speed_rad_s > speeds[-1]:
+            raise ComponentError(
+                f"engine.max_speed_rad_s ({self.max_speed_rad_s}) is beyond the map's last speed "
+                f"({speeds[-1]}); the map is not extrapolated"
+            )
+        _check_common(self)
+        if (self.max_torque_speed_rad_s is None) != (self.max_torque_curve_nm is None):
+            raise ComponentError("engine map: give both max_torque_speed_rad_s and max_torque_curve_nm, or neither")
+        if self.max_torque_speed_rad_s is not None:
+            curve_speed = np.asarray(self.max_torque_speed_rad_s, dtype=float)
+            curve_torque = np.asarray(self.max_torque_curve_nm, dtype=float)
+            if curve_speed.shape != curve_torque.shape or curve_speed.ndim != 1 or curve_speed.size < 2:
+                raise ComponentError("engine max-torque curve: speed and torque must be 1-D, same length, >= 2 points")
+            if np.any(np.diff(curve_speed) <= 0) or not np.all(np.isfinite(curve_torque)):
+                raise ComponentError("engine max-torque curve: speeds must increase and torques be finite")
+            object.__setattr__(self, "max_torque_speed_rad_s", curve_speed)
+            object.__setattr__(self, "max_torque_curve_nm", curve_torque)
+        # Highest torque with data at each speed node (-inf if none).
+        finite = np.isfinite(fuel)
+        top = np.where(finite.any(axis=1),
+                       torques[np.where(finite, np.arange(torques.size), -1).max(axis=1).clip(0)], -np.inf)
+        object.__setattr__(self, "_node_top_torque", top)
+
+    @classmethod
+    def from_csv(cls, path, max_torque_path=None, **parameters) -> MapEngine:
+        """Read a map from CSV.
+
+        Parameters
+        ----------
+        path : path-like
+            Long-format grid, one row per point, columns ``speed_rad_s``,
+            ``torque_nm``, ``fuel_rate_g_s`` (empty cell = no data).  Lines
+            starting with ``#`` are comments.
+        max_torque_path : path-like, optional
+            Full-load curve, columns ``speed_rad_s``, ``max_torque_nm``.
+        **parameters
+            Other :class:`MapEngine` fields (``max_speed_rad_s``, ...).
+
+        Raises
+        ------
+        ComponentError
+            Missing file or columns, or a grid that is not complete.
+        """
+        speeds, torques, _, fuel = read_grid_csv(path, "speed_rad_s", "torque_nm", ("fuel_rate_g_s",),
+                                                 "engine map")
+        if max_torque_path is not None:
+            max_torque_path = Path(max_torque_path)
+            if not max_torque_path.exists():
+                raise ComponentError(f"engine max-torque file not found: {max_torque_path}")
+            curve = pd.read_csv(max_torque_path, comment="#", skipinitialspace=True)
+            if not {"speed_rad_s", "max_torque_nm"} <= set(curve.columns):
+                raise ComponentError(
+                    f"engine max-torque file {max_torque_path}: needs columns speed_rad_s, max_torque_nm"
+                )
+            parameters.setdefault("max_torque_speed_rad_s", curve["speed_rad_s"].to_numpy(dtype=float))
+            parameters.setdefault("max_torque_curve_nm", curve["max_torque_nm"].to_numpy(dtype=float))
+        parameters.setdefault("name", Path(path).name)
+        return cls(speeds, torques, fuel, **parameters)
+
+    def max_torque_nm(self, speed_rad_s):
+        """Full-load torque [N·m]: the given curve, or the grid's step curve.
+
+        Parameters
+        ----------
+        speed_rad_s : array_like [rad/s]
+
+        Returns
+        -------
+        ndarray [N·m]
+            NaN outside ``[0, max_speed_rad_s]`` and outside the curve's speeds.
+        """
+        speed = np.asarray(speed_rad_s, dtype=float)
+        grid_top = self.torque_grid_nm[-1]
+        if self.max_torque_curve_nm is not None:
+            # Outside the curve's speed range the full load is unknown: NaN.
+            inside = (speed >= self.max_torque_speed_rad_s[0]) & (speed <= self.max_torque_speed_rad_s[-1])
+            torque = np.where(inside, np.interp(speed, self.max_torque_speed_rad_s, self.max_torque_curve_nm),
+                              np.nan)
+            torque = np.minimum(torque, grid_top)
+        else:
+            speeds = self.speed_grid_rad_s
+            i = np.clip(np.searchsorted(speeds, speed, side="right") - 1, 0, speeds.size - 2)
+            torque = np.minimum(self._node_top_torque[i], self._node_top_torque[i + 1])
+            # At a node the cell to the left is used too, so take the lower of both.
+            on_node = (speed == speeds[i]) & (i > 0)
+            torque = np.where(on_node, np.minimum(torque, self._node_top_torque[i - 1]), torque)
+            torque = np.where(np.isfinite(torque), torque, np.nan)
+        return self._bounded_max_torque(speed, torque)
+
+    def _fuel_rate_inside(self, speed, torque):
+        return bilinear(self.speed_grid_rad_s, self.torque_grid_nm, self.fuel_rate_grid_g_s, speed, torque)
+
+
+def export_engine_map(engine: Engine, map_path, max_torque_path=None, speed_grid_rad_s=None,
+                      torque_grid_nm=None) -> None:
+    """Write an engine's fuel map as CSV files readable by :meth:`MapEngine.from_csv`.
+
+    Parameters
+    ----------
+    engine : Engine
+        Model to tabulate.
+    map_path : path-like
+        Output grid: columns ``speed_rad_s, torque_nm, fuel_rate_g_s``.
+    max_torque_path : path-like, optional
+        Output full-load curve: columns ``speed_rad_s, max_torque_nm``,
+        on a 5 rad/s grid.
+    speed_grid_rad_s, torque_grid_nm : array, optional
+        Grid; default 0..max speed every 10 rad/s and 0..150 Nm every 5 Nm.
+
+    Notes
+    -----
+    The grid is evaluated with the model's formula also just above the
+    full-load curve (where that formula is defined), so that bilinear
+    interpolation stays finite right up to the curve; admissibility is then
+    set by the max-torque file.
+    """
+    speeds = (np.arange(0.0, engine.max_speed_rad_s + 1e-9, 10.0) if speed_grid_rad_s is None
+              else np.asarray(speed_grid_rad_s, dtype=float))
+    torques = np.arange(0.0, 150.0 + 1e-9, 5.0) if torque_grid_nm is None else np.asarray(torque_grid_nm, dtype=float)
+    speed, torque = np.meshgrid(speeds, torques, indexing="ij")
+    with np.errstate(invalid="ignore", divide="ignore"):
+        fuel = engine._fuel_rate_inside(speed, torque)
+    fuel = np.where((speed == 0) & (torque == 0), 0.0, fuel)
+    frame = pd.DataFrame({"speed_rad_s": speed.ravel(), "torque_nm": torque.ravel(),
+                          "fuel_rate_g_s": np.round(fuel.ravel(), 7)})
+    header = f"# fuel map tabulated from {type(engine).__name__} (hevpg_modes.components.engine.export_engine_map)\n"
+    with open(map_path, "w") as handle:
+        handle.write(header)
+        frame.to_csv(handle, index=False)
+    if max_torque_path is not None:
+        curve_speed = np.arange(0.0, engine.max_speed_rad_s + 1e-9, 5.0)
+        curve = pd.DataFrame({"speed_rad_s": curve_speed,
+                              "max_torque_nm": np.round(engine.max_torque_nm(curve_speed), 4)})
+        with open(max_torque_path, "w") as handle:
+            handle.write(header.replace("fuel map", "full-load curve"))
+            curve.to_csv(handle, index=False)
