@@ -21,9 +21,9 @@ from __future__ import annotations
 
 import argparse
 import resource
-from dataclasses import replace
 import sys
 import time
+from dataclasses import replace
 
 from hevpg_modes.candidates import GRIDS, generate_candidates, step_demand
 from hevpg_modes.compare import THESIS_PRESETS, compare_topologies
@@ -158,7 +158,7 @@ def tables() -> int:
     for cycle, repeat in (("us06", 1), ("udds", 1), ("hwfet", 1), ("us06", 3)):
         start = time.perf_counter()
         result = compare_topologies(available, cycle=cycle, repeat=repeat)
-        print(f"\n### {cycle}{' x %d' % repeat if repeat > 1 else ''} ({time.perf_counter() - start:.1f} s)\n")
+        print(f"\n### {cycle}{f' x {repeat}' if repeat > 1 else ''} ({time.perf_counter() - start:.1f} s)\n")
         print("\n".join(_md_compare(result)))
         print("\nmode-type seconds (sustain):")
         for r in result.results:

@@ -7,10 +7,8 @@ import pytest
 
 from hevpg_modes.candidates import (
     CANDIDATE_FIELDS,
-    _speeds,
     GRIDS,
-    ControlGrid,
-    GridError,
+    _speeds,
     evaluate_mode,
     generate_candidates,
     operating_modes,
@@ -21,7 +19,8 @@ from hevpg_modes.candidates import (
 )
 from hevpg_modes.components.params import load_powertrain
 from hevpg_modes.cycles import DriveCycle, load_cycle
-from hevpg_modes.topology import load_topology, make_topology
+from hevpg_modes.errors import GridError
+from hevpg_modes.topology import make_topology
 
 # The Prius-like layout: engine on the carrier, MG1 on the sun, MG2 and the
 # output on the ring, an engine brake B1 (tests must not depend on the presets,
@@ -273,7 +272,6 @@ def test_demand_beyond_capability_is_capped_and_explained(powertrain):
 
 from hypothesis import given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
-
 from strategies import topologies  # noqa: E402
 
 
