@@ -450,3 +450,27 @@ def test_cli_all_table(capsys):
     assert set(rows) == {p for p in THESIS_PRESETS if p in preset_names()}
     for r in rows.values():
         assert "thesis_total_fuel_g" in r and np.isfinite(r["fuel_vs_dp_percent"])
+
+
+# ----------------------------------------------------------------- one road-load model
+@pytest.mark.parametrize("coast_down", [False, True])
+def test_simulation_road_load_is_the_vehicles(short_cycle, powertrain, coast_down):
+    """The simulation's per-step road load equals ``Vehicle.road_load_force_n`` on a graded cycle."""
+    from dataclasses import replace
+
+    from hevpg_modes.simulation.driver import Reference
+
+    vehicle = powertrain.vehicle
+    if coast_down:
+        vehicle = replace(vehicle, road_load_a_n=120.0, road_load_b_n_s_m=2.5, road_load_c_n_s2_m2=0.42)
+    grade = 0.08 * np.sin(np.arange(len(short_cycle.time_s)) / 9.0)   # up to ±8% grade, both signs
+    cycle = DriveCycle("graded", short_cycle.time_s, short_cycle.speed_m_s, grade_rad=grade)
+    ref = Reference(cycle, vehicle, 0.01)
+    speeds = np.asarray(ref.speed_m_s)
+    grades = np.asarray(ref.grade_rad)[np.asarray(ref.segment)]
+    expected = vehicle.road_load_force_n(speeds, 0.0, grades)
+    assert np.abs(grades).max() > 0.07 and (speeds == 0).any() and (speeds > 10).any()
+    # identical to rounding: the per-step scalar path adds the same terms in another order
+    np.testing.assert_allclose(np.asarray(ref.road_load_n), expected, rtol=1e-13, atol=1e-9)
+    # rest is rest: a creeping 1e-30 m/s sees no rolling resistance in either
+    assert ref.road_load.force(1e-30, 0) == pytest.approx(float(vehicle.road_load_force_n(1e-30, 0.0, grade[0])))

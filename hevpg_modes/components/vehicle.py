@@ -3,12 +3,12 @@
 The road-load force at the wheels is (thesis Sec. 3.1, parameters of Table 3.1
 and Appendix A)::
 
-    F = m g f0 cos(theta) [v > 0]  +  m g sin(theta)  +  1/2 rho c_d A v^2  +  m a
+    F = m g f0 cos(theta) [v > v_rest]  +  m g sin(theta)  +  1/2 rho c_d A v^2  +  m a
 
 or, when road-load coefficients are given (a coast-down fit, as published for
 certification vehicles)::
 
-    F = (A + B v) [v > 0]  +  C v^2  +  m g sin(theta)  +  m a
+    F = (A + B v) [v > v_rest]  +  C v^2  +  m g sin(theta)  +  m a
 
 The gearbox "output" node of the planetary-gear model is the shaft *before*
 the final drive, so::
@@ -22,7 +22,9 @@ with ``eta_fd = 1`` by default (the thesis models a lossless final drive).
 Rolling resistance at standstill
 --------------------------------
 Rolling resistance (and the constant and linear road-load terms) act only when
-the vehicle moves (``v > 0``).  At ``v = 0`` a stationary vehicle needs no
+the vehicle moves (``v > v_rest``, :data:`STANDSTILL_SPEED_M_S` = 1 µm/s: a
+forward simulation that brings the vehicle to rest leaves speeds of 1e-30 m/s
+or so, which are rest, not motion).  At ``v = 0`` a stationary vehicle needs no
 propulsive force (the brakes hold it); counting ``m g f0`` there would bill the
 powertrain for a force that does no work, and at ``v = 0`` the wheel power is
 zero anyway.  A per-step DP evaluates the force at the step mean speed, which
@@ -39,7 +41,10 @@ import numpy as np
 from ..errors import ComponentError
 from ._defaults import file_default
 
-__all__ = ["Vehicle"]
+__all__ = ["Vehicle", "STANDSTILL_SPEED_M_S"]
+
+#: Below this speed the vehicle is at rest: no rolling resistance [m/s].
+STANDSTILL_SPEED_M_S = 1e-6
 
 
 @dataclass(frozen=True)
@@ -150,24 +155,51 @@ class Vehicle:
 
         Notes
         -----
-        Rolling resistance applies only for ``v > 0`` (see the module notes).
+        Rolling resistance applies only above :data:`STANDSTILL_SPEED_M_S`
+        (see the module notes).
         No rotating-inertia allowance is added for the wheels: the thesis
         lumps the vehicle into ``m`` and the gearbox inertias are in the
         dynamics model.
         """
         speed = np.asarray(speed_m_s, dtype=float)
         accel = np.asarray(accel_m_s2, dtype=float)
+        rolling, linear, quadratic, grade_force = self.road_load_terms(grade_rad)
+        resist = np.where(speed > STANDSTILL_SPEED_M_S, rolling + linear * speed, 0.0) + quadratic * speed * speed
+        return resist + grade_force + self.mass_kg * accel
+
+    def road_load_terms(self, grade_rad=0.0):
+        """Coefficients of the road load ``F(v) = [v > v_rest](f0 + f1 v) + f2 v² + f_grade`` [N].
+
+        This is the model behind :meth:`road_load_force_n`; the forward
+        simulation evaluates the same coefficients per integration step
+        with scalar arithmetic (speed), so both use one definition.
+
+        Parameters
+        ----------
+        grade_rad : float or array_like [rad], optional
+            Road grade, positive uphill; default 0.
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            ``(f0 [N], f1 [N s/m], f2 [N s²/m²], f_grade [N])`` of the grade's
+            shape: the rolling (or coast-down ``A``) force, the linear
+            coefficient, the quadratic (aerodynamic) coefficient and the
+            grade force ``m g sin(grade)``.  ``v_rest`` is
+            :data:`STANDSTILL_SPEED_M_S`.
+        """
         grade = np.asarray(grade_rad, dtype=float)
-        moving = speed > 0
         weight = self.mass_kg * self.gravity_m_s2
+        zero = np.zeros_like(grade)
         if self.uses_road_load_coefficients:
-            resist = np.where(moving, self.road_load_a_n + self.road_load_b_n_s_m * speed, 0.0)
-            resist = resist + self.road_load_c_n_s2_m2 * speed * speed
+            rolling = zero + self.road_load_a_n
+            linear = zero + self.road_load_b_n_s_m
+            quadratic = zero + self.road_load_c_n_s2_m2
         else:
-            rolling = np.where(moving, weight * self.rolling_resistance_coefficient * np.cos(grade), 0.0)
-            aero = 0.5 * self.air_density_kg_m3 * self.drag_coefficient * self.frontal_area_m2 * speed * speed
-            resist = rolling + aero
-        return resist + weight * np.sin(grade) + self.mass_kg * accel
+            rolling = weight * self.rolling_resistance_coefficient * np.cos(grade)
+            linear = zero
+            quadratic = zero + 0.5 * self.air_density_kg_m3 * self.drag_coefficient * self.frontal_area_m2
+        return rolling, linear, quadratic, weight * np.sin(grade)
 
     def wheel_torque_nm(self, speed_m_s, accel_m_s2, grade_rad=0.0):
         """Torque at the wheels (sum over driven wheels) [N·m]: ``F r_tyre``.

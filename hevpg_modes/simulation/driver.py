@@ -4,38 +4,36 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..components.vehicle import STANDSTILL_SPEED_M_S
 from .config import SimConfig
 
 __all__ = ["Driver", "Reference", "RoadLoad"]
 
 
 class RoadLoad:
-    """The simulation's road-load force [N] at speed ``v`` [m/s] on grade ``grade`` [rad].
+    """The road load of :meth:`Vehicle.road_load_force_n`, per integration step, in scalar arithmetic.
 
-    Kept bit-identical to the rule the stored results were made with: rolling
-    resistance above 1e-6 m/s and without cos(grade).  ``Vehicle.road_load_force_n``
-    applies it above 0 m/s and with cos(grade); switching to it changes the US06
-    results (see the report of issue 10), so that switch is left to a decision.
+    The coefficients come from :meth:`Vehicle.road_load_terms` (one model);
+    only the polynomial in speed is evaluated here, with Python floats,
+    because the loop calls it at every 10 ms step.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    grade_rad : array_like [rad]
+        Grade per cycle sample.
     """
 
-    def __init__(self, vehicle):
-        m, g = vehicle.mass_kg, vehicle.gravity_m_s2
-        self.m_g = m * g
-        if vehicle.uses_road_load_coefficients:
-            self.a, self.b, self.c = vehicle.road_load_a_n, vehicle.road_load_b_n_s_m, vehicle.road_load_c_n_s2_m2
-        else:
-            self.a, self.b = m * g * vehicle.rolling_resistance_coefficient, 0.0
-            self.c = 0.5 * vehicle.air_density_kg_m3 * vehicle.drag_coefficient * vehicle.frontal_area_m2
+    def __init__(self, vehicle, grade_rad):
+        terms = vehicle.road_load_terms(np.asarray(grade_rad, dtype=float))
+        self.rolling_n, self.linear_n_s_m, self.quadratic_n_s2_m2, self.grade_force_n = (
+            np.atleast_1d(x).tolist() for x in terms)
 
-    def grade_force(self, grade_rad) -> list:
-        """``m g sin(grade)`` [N] per grade sample."""
-        return (self.m_g * np.sin(np.asarray(grade_rad, dtype=float))).tolist()
-
-    def force(self, v: float, grade_force_n: float) -> float:
-        """Road-load force [N] at speed ``v`` [m/s] with the grade force ``grade_force_n`` [N]."""
-        f = self.c * v * v + grade_force_n
-        if v > 1e-6:
-            f += self.a + self.b * v
+    def force(self, v: float, sample: int) -> float:
+        """Road-load force [N] at speed ``v`` [m/s] on the grade of cycle sample ``sample``."""
+        f = self.quadratic_n_s2_m2[sample] * v * v + self.grade_force_n[sample]
+        if v > STANDSTILL_SPEED_M_S:
+            f += self.rolling_n[sample] + self.linear_n_s_m[sample] * v
         return f
 
 
@@ -71,9 +69,8 @@ class Reference:
         self.segment = seg.tolist()
         self.top_speed_m_s = float(np.max(v_samples))
         # the driver's feed-forward: the road load at the reference speed on the segment's grade
-        self.road_load = road = RoadLoad(vehicle)
-        self.grade_force_n = road.grade_force(self.grade_rad)
-        self.road_load_n = [road.force(v, self.grade_force_n[s]) for v, s in zip(self.speed_m_s, self.segment)]
+        self.road_load = road = RoadLoad(vehicle, self.grade_rad)
+        self.road_load_n = [road.force(v, s) for v, s in zip(self.speed_m_s, self.segment)]
 
 
 class Driver:

@@ -96,7 +96,7 @@ def simulate(topology, cycle, policy: Policy, powertrain=None, config: SimConfig
         # is cut at once, one that it keeps running stays fuelled
         command = engine.step(t, sp, state, supervisor.engine_on and not state.locked[ENG], speeds[1])
         v = speeds[0] * w_to_v
-        t_road = ref.road_load.force(v, ref.grade_force_n[ref.segment[k]]) * veh.tyre_radius_m / veh.final_drive_ratio
+        t_road = ref.road_load.force(v, ref.segment[k]) * veh.tyre_radius_m / veh.final_drive_ratio
         fine_sync = clutches.fine_approach(speeds[1], engine.w_max)
         a = allocate(alloc, state, xi, sp, clutches.syncing, fine_sync, command, t_dem, t_road, speeds,
                      (_mg_bound(pt.mg1, speeds[2]), _mg_bound(pt.mg2, speeds[3])))
