@@ -263,6 +263,90 @@ def _limit_reason(mode: OperatingMode, powertrain, w_out: float, t: float, grid)
     return f"best mode {mode.label} [{mode.mode_name}]: {what}"
 
 
+def _cap_to_capability(unmet, modes, powertrain, demand, grid, chunk_points, target, per_mode, capability,
+                       reasons, feasible_step, short) -> None:
+    """Steps ``unmet`` that no mode meets: cap the target at the capability and say why (arrays updated in place)."""
+    w_out = demand.output_speed_rad_s
+    t_dem = demand.output_torque_demand_nm
+    braking = t_dem < 0.0
+    cap, cap_mode = _capability(modes, powertrain, w_out[unmet], grid)
+    capability[unmet] = cap
+    ok = np.isfinite(cap) & (braking[unmet] | (cap >= -1e-9))
+    for idx in np.flatnonzero(~ok):
+        reasons[unmet[idx]] = "no operating mode is admissible at this speed (speed limits)"
+    feasible_step[unmet[~ok]] = False
+    over = ok & ~braking[unmet] & (t_dem[unmet] > cap + 1e-9)
+    rows = unmet[over]
+    if rows.size:
+        # Deliver a hair inside the capability so that the LP optimum stays on the grid.
+        target[rows] = np.maximum(cap[over] - 1e-9 * (1.0 + np.abs(cap[over])), 0.0)
+        short[rows] = True
+        for idx, k in zip(np.flatnonzero(over), rows):
+            reasons[k] = (
+                f"demand {t_dem[k]:.1f} N m exceeds the capability {cap[idx]:.1f} N m; "
+                + _limit_reason(modes[cap_mode[idx]], powertrain, w_out[k], target[k], grid)
+            )
+        for mi, mode in enumerate(modes):
+            sub = _evaluate_all_steps(mode, powertrain, w_out[rows], target[rows], braking[rows], grid,
+                                      chunk_points)
+            per_mode[mi] = _replace_rows(per_mode[mi], rows, sub)
+
+
+def _bisect_battery_limited(redo, modes, powertrain, demand, grid, chunk_points, target, per_mode, reasons,
+                            short) -> None:
+    """Steps ``redo`` infeasible at the target (battery limits): bisect the deliverable torque (in place)."""
+    w_out = demand.output_speed_rad_s
+    t_dem = demand.output_torque_demand_nm
+    braking = t_dem < 0.0
+    lo_t = np.zeros(redo.size)
+    hi_t = target[redo].copy()
+    for _ in range(40):
+        mid = 0.5 * (lo_t + hi_t)
+        found = np.zeros(redo.size, dtype=bool)
+        for mode in modes:
+            res = evaluate_mode(mode, powertrain, w_out[redo], mid, grid)
+            found |= res["feasible"].any(axis=1)
+        lo_t = np.where(found, mid, lo_t)
+        hi_t = np.where(found, hi_t, mid)
+    target[redo] = lo_t
+    short[redo] = True
+    for idx, k in enumerate(redo):
+        reasons[k] = (
+            f"demand {t_dem[k]:.1f} N m needs more battery power than the battery limits allow "
+            f"(max {powertrain.battery.max_discharge_power_w / 1e3:.0f} kW); delivered {lo_t[idx]:.1f} N m"
+        )
+    for mi, mode in enumerate(modes):
+        sub = _evaluate_all_steps(mode, powertrain, w_out[redo], target[redo], braking[redo], grid, chunk_points)
+        per_mode[mi] = _replace_rows(per_mode[mi], redo, sub)
+
+
+def _mode_sets(modes, per_mode, still, reduce, both_fronts, w_out) -> list[ModeCandidates]:
+    """Each mode's candidates, Pareto-reduced (or every feasible point) and compacted."""
+    n = w_out.size
+    mode_sets = []
+    for mode, blocks in zip(modes, per_mode):
+        fuel = blocks["fuel_rate_g_s"]
+        n_raw = np.isfinite(fuel).sum(axis=1)
+        if reduce:
+            keep = pareto_mask(fuel, blocks["battery_power_w"], both=both_fronts)
+        else:
+            keep = np.isfinite(fuel)
+        data, count = _compact(blocks, keep, n)
+        # Steps with no admissible control anywhere: one "do nothing" candidate
+        # per mode (reported as infeasible, never silently skipped).
+        for k in still:
+            for name in CANDIDATE_FIELDS:
+                data[name][k, :] = np.inf if name in ("fuel_rate_g_s", "battery_power_w") else np.nan
+            data["fuel_rate_g_s"][k, 0] = 0.0
+            data["battery_power_w"][k, 0] = 0.0
+            data["output_torque_nm"][k, 0] = 0.0
+            count[k] = 1
+        mode_sets.append(
+            ModeCandidates(mode, data, count, n_raw, _reference_speeds(mode, w_out))
+        )
+    return mode_sets
+
+
 def generate_candidates(
     modes: Sequence[OperatingMode],
     powertrain,
@@ -318,53 +402,16 @@ def generate_candidates(
     short = np.zeros(n, dtype=bool)
     unmet = np.flatnonzero(~any_feasible_now())
     if unmet.size:
-        cap, cap_mode = _capability(modes, powertrain, w_out[unmet], grid)
-        capability[unmet] = cap
-        ok = np.isfinite(cap) & (braking[unmet] | (cap >= -1e-9))
-        for idx in np.flatnonzero(~ok):
-            reasons[unmet[idx]] = "no operating mode is admissible at this speed (speed limits)"
-        feasible_step[unmet[~ok]] = False
-        over = ok & ~braking[unmet] & (t_dem[unmet] > cap + 1e-9)
-        rows = unmet[over]
-        if rows.size:
-            # Deliver a hair inside the capability so that the LP optimum stays on the grid.
-            target[rows] = np.maximum(cap[over] - 1e-9 * (1.0 + np.abs(cap[over])), 0.0)
-            short[rows] = True
-            for idx, k in zip(np.flatnonzero(over), rows):
-                reasons[k] = (
-                    f"demand {t_dem[k]:.1f} N m exceeds the capability {cap[idx]:.1f} N m; "
-                    + _limit_reason(modes[cap_mode[idx]], powertrain, w_out[k], target[k], grid)
-                )
-            for mi, mode in enumerate(modes):
-                sub = _evaluate_all_steps(mode, powertrain, w_out[rows], target[rows], braking[rows], grid,
-                                          chunk_points)
-                per_mode[mi] = _replace_rows(per_mode[mi], rows, sub)
+        _cap_to_capability(unmet, modes, powertrain, demand, grid, chunk_points, target, per_mode, capability,
+                           reasons, feasible_step, short)
     target = np.where(feasible_step, target, 0.0)
 
     # ---- steps where nothing is feasible at the target (battery limits): bisect
     any_feasible = any_feasible_now()
     redo = np.flatnonzero(~any_feasible & feasible_step & ~braking & (target > 0))
     if redo.size:
-        lo_t = np.zeros(redo.size)
-        hi_t = target[redo].copy()
-        for _ in range(40):
-            mid = 0.5 * (lo_t + hi_t)
-            found = np.zeros(redo.size, dtype=bool)
-            for mode in modes:
-                res = evaluate_mode(mode, powertrain, w_out[redo], mid, grid)
-                found |= res["feasible"].any(axis=1)
-            lo_t = np.where(found, mid, lo_t)
-            hi_t = np.where(found, hi_t, mid)
-        target[redo] = lo_t
-        short[redo] = True
-        for idx, k in enumerate(redo):
-            reasons[k] = (
-                f"demand {t_dem[k]:.1f} N m needs more battery power than the battery limits allow "
-                f"(max {powertrain.battery.max_discharge_power_w / 1e3:.0f} kW); delivered {lo_t[idx]:.1f} N m"
-            )
-        for mi, mode in enumerate(modes):
-            sub = _evaluate_all_steps(mode, powertrain, w_out[redo], target[redo], braking[redo], grid, chunk_points)
-            per_mode[mi] = _replace_rows(per_mode[mi], redo, sub)
+        _bisect_battery_limited(redo, modes, powertrain, demand, grid, chunk_points, target, per_mode, reasons,
+                                short)
         any_feasible = any_feasible_now()
     still = np.flatnonzero(~any_feasible)
     for k in still:
@@ -375,27 +422,7 @@ def generate_candidates(
     shortfall = np.where(feasible_step, shortfall, np.maximum(t_dem, 0.0))
     shortfall[shortfall < 1e-6] = 0.0
 
-    mode_sets = []
-    for mode, blocks in zip(modes, per_mode):
-        fuel = blocks["fuel_rate_g_s"]
-        n_raw = np.isfinite(fuel).sum(axis=1)
-        if reduce:
-            keep = pareto_mask(fuel, blocks["battery_power_w"], both=both_fronts)
-        else:
-            keep = np.isfinite(fuel)
-        data, count = _compact(blocks, keep, n)
-        # Steps with no admissible control anywhere: one "do nothing" candidate
-        # per mode (reported as infeasible, never silently skipped).
-        for k in still:
-            for name in CANDIDATE_FIELDS:
-                data[name][k, :] = np.inf if name in ("fuel_rate_g_s", "battery_power_w") else np.nan
-            data["fuel_rate_g_s"][k, 0] = 0.0
-            data["battery_power_w"][k, 0] = 0.0
-            data["output_torque_nm"][k, 0] = 0.0
-            count[k] = 1
-        mode_sets.append(
-            ModeCandidates(mode, data, count, n_raw, _reference_speeds(mode, w_out))
-        )
+    mode_sets = _mode_sets(modes, per_mode, still, reduce, both_fronts, w_out)
     info = StepInfo(
         braking=braking,
         delivered_target_nm=np.where(braking, t_dem, target),

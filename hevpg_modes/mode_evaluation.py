@@ -206,58 +206,34 @@ def output_torque_range(mode: OperatingMode, powertrain, speeds: np.ndarray):
     return _lp_extrema(G, lo, hi, 0)
 
 
-def evaluate_mode(
-    mode: OperatingMode,
-    powertrain,
-    w_out: np.ndarray,
-    t_out: np.ndarray,
-    grid: ControlGrid,
-    brake_frac: np.ndarray | None = None,
-) -> dict:
-    """Every grid candidate of one operating mode for a batch of rows.
-
-    Parameters
-    ----------
-    mode : OperatingMode
-    powertrain : Powertrain
-    w_out : array (P,) [rad/s]
-        Output speed of each row.
-    t_out : array (P,) [N m]
-        Traction rows: output torque to deliver.  Braking rows: the demand
-        (negative); the delivered torque is ``brake_frac * max(demand,
-        largest regeneration of the mode at those speeds)``.
-    grid : ControlGrid
-    brake_frac : array (P,), optional
-        Fraction of the admissible regeneration, in [0, 1], for braking rows.
-
-    Returns
-    -------
-    dict
-        Arrays (P, n_points) for every name in :data:`CANDIDATE_FIELDS`,
-        plus ``feasible`` (bool).  Infeasible points have ``fuel_rate_g_s =
-        inf``.
-    """
-    rel = mode.relations
-    R = rel.torque_matrix
-    m = R.shape[1] - 1
-    P = w_out.size
-    speeds, ok = _speeds(mode, powertrain, w_out, grid.n_speed)  # (4, P, n_s)
-    n_s = speeds.shape[2]
-    rows, lo, hi = _torque_bounds(mode, powertrain, speeds)  # (P, n_s, n_c)
+def _fuel_and_battery(mode, powertrain, w, t, feasible):
+    """Fuel rate [g/s], MG electrical powers and battery power [W] of flat candidates; feasibility updated."""
+    eng = powertrain.engine
     with np.errstate(invalid="ignore"):
-        ok &= np.all(np.isfinite(lo) & np.isfinite(hi), axis=-1) if rows else ok
-    if brake_frac is not None:
-        t_min, _ = output_torque_range(mode, powertrain, speeds)  # (P, n_s)
-        target = np.maximum(t_out[:, None], t_min)
-        ok &= np.isfinite(target) & (target <= 0.0)
-        tout = brake_frac[:, None] * np.minimum(np.nan_to_num(target), 0.0)
-    else:
-        tout = np.broadcast_to(t_out[:, None], (P, n_s)).copy()
-    G = R[rows] if rows else np.zeros((0, 1 + m))
-    # Bounds on the free torques with T_out fixed: lo - g0 T <= G[:,1:] tau <= hi - g0 T.
-    if rows:
-        shift = G[:, 0][None, None, :] * tout[:, :, None]
-        blo, bhi = lo - shift, hi - shift
+        if mode.engine_on:
+            fuel = eng.fuel_rate_g_s(np.where(feasible, w[ENG], 0.0), np.where(feasible, t[ENG], 0.0))
+        else:
+            fuel = np.zeros_like(feasible, dtype=float)
+        pw = []
+        for i, motor in ((MG1, powertrain.mg1), (MG2, powertrain.mg2)):
+            speed = w[i]
+            known = np.isfinite(speed)
+            p = motor.electrical_power_w(np.where(known & feasible, speed, 0.0), np.where(feasible, t[i], 0.0))
+            p = np.where(known, p, 0.0)  # a free-spinning idle machine of unknown speed: no loss booked
+            pw.append(p)
+        p_batt = pw[0] + pw[1]
+        feasible &= np.isfinite(fuel) & np.isfinite(p_batt)
+        feasible &= powertrain.battery.within_power_limits(np.where(feasible, p_batt, 0.0))
+    return fuel, pw, p_batt, feasible
+
+
+def _free_torque_grid(G, rows, blo, bhi, m, grid, shape):
+    """Grid of the ``m`` free torques within the torque limits, with T_out fixed.
+
+    ``blo <= G[:, 1:] tau <= bhi`` (shape (P, n_s, n_c)) bounds the free
+    torques; returns ``tau`` (P, n_s, n_t, m) and its feasibility (P, n_s, n_t).
+    """
+    P, n_s = shape
     if m == 0:
         tau = np.zeros((P, n_s, 1, 0))
         t_ok = np.ones((P, n_s, 1), dtype=bool)
@@ -319,6 +295,63 @@ def evaluate_mode(
         tau = np.stack([np.broadcast_to(tau1[..., None], tau2.shape), tau2], -1)
         tau = tau.reshape(P, n_s, n2 * n2, 2)
         t_ok = np.broadcast_to(good[..., None], tau2.shape).reshape(P, n_s, n2 * n2).copy()
+    return tau, t_ok
+
+
+def evaluate_mode(
+    mode: OperatingMode,
+    powertrain,
+    w_out: np.ndarray,
+    t_out: np.ndarray,
+    grid: ControlGrid,
+    brake_frac: np.ndarray | None = None,
+) -> dict:
+    """Every grid candidate of one operating mode for a batch of rows.
+
+    Parameters
+    ----------
+    mode : OperatingMode
+    powertrain : Powertrain
+    w_out : array (P,) [rad/s]
+        Output speed of each row.
+    t_out : array (P,) [N m]
+        Traction rows: output torque to deliver.  Braking rows: the demand
+        (negative); the delivered torque is ``brake_frac * max(demand,
+        largest regeneration of the mode at those speeds)``.
+    grid : ControlGrid
+    brake_frac : array (P,), optional
+        Fraction of the admissible regeneration, in [0, 1], for braking rows.
+
+    Returns
+    -------
+    dict
+        Arrays (P, n_points) for every name in :data:`CANDIDATE_FIELDS`,
+        plus ``feasible`` (bool).  Infeasible points have ``fuel_rate_g_s =
+        inf``.
+    """
+    rel = mode.relations
+    R = rel.torque_matrix
+    m = R.shape[1] - 1
+    P = w_out.size
+    speeds, ok = _speeds(mode, powertrain, w_out, grid.n_speed)  # (4, P, n_s)
+    n_s = speeds.shape[2]
+    rows, lo, hi = _torque_bounds(mode, powertrain, speeds)  # (P, n_s, n_c)
+    with np.errstate(invalid="ignore"):
+        ok &= np.all(np.isfinite(lo) & np.isfinite(hi), axis=-1) if rows else ok
+    if brake_frac is not None:
+        t_min, _ = output_torque_range(mode, powertrain, speeds)  # (P, n_s)
+        target = np.maximum(t_out[:, None], t_min)
+        ok &= np.isfinite(target) & (target <= 0.0)
+        tout = brake_frac[:, None] * np.minimum(np.nan_to_num(target), 0.0)
+    else:
+        tout = np.broadcast_to(t_out[:, None], (P, n_s)).copy()
+    G = R[rows] if rows else np.zeros((0, 1 + m))
+    # Bounds on the free torques with T_out fixed: lo - g0 T <= G[:,1:] tau <= hi - g0 T.
+    blo = bhi = None
+    if rows:
+        shift = G[:, 0][None, None, :] * tout[:, :, None]
+        blo, bhi = lo - shift, hi - shift
+    tau, t_ok = _free_torque_grid(G, rows, blo, bhi, m, grid, (P, n_s))
     n_t = tau.shape[2]
     feasible = ok[:, :, None] & t_ok  # (P, n_s, n_t)
     torques = np.empty((4, P, n_s, n_t))
@@ -341,22 +374,7 @@ def evaluate_mode(
     for i in range(4):
         # Idle components whose speed the kinematics leave open carry no torque.
         w[i] = np.where(np.isnan(w[i]), np.nan, w[i])
-    eng = powertrain.engine
-    with np.errstate(invalid="ignore"):
-        if mode.engine_on:
-            fuel = eng.fuel_rate_g_s(np.where(feasible, w[ENG], 0.0), np.where(feasible, t[ENG], 0.0))
-        else:
-            fuel = np.zeros_like(feasible, dtype=float)
-        pw = []
-        for i, motor in ((MG1, powertrain.mg1), (MG2, powertrain.mg2)):
-            speed = w[i]
-            known = np.isfinite(speed)
-            p = motor.electrical_power_w(np.where(known & feasible, speed, 0.0), np.where(feasible, t[i], 0.0))
-            p = np.where(known, p, 0.0)  # a free-spinning idle machine of unknown speed: no loss booked
-            pw.append(p)
-        p_batt = pw[0] + pw[1]
-        feasible &= np.isfinite(fuel) & np.isfinite(p_batt)
-        feasible &= powertrain.battery.within_power_limits(np.where(feasible, p_batt, 0.0))
+    fuel, pw, p_batt, feasible = _fuel_and_battery(mode, powertrain, w, t, feasible)
     t_out_flat = flat(np.broadcast_to(tout[:, :, None], (P, n_s, n_t)))
     out = {
         "fuel_rate_g_s": np.where(feasible, fuel, np.inf),
