@@ -29,19 +29,20 @@ of range), are never visited.
 
 from __future__ import annotations
 
-import heapq
 from collections.abc import Callable
 from dataclasses import dataclass
 from itertools import combinations, permutations
 
+import networkx as nx
 import numpy as np
 
 from ..constants import ENG, MG1, MG2, OUT
 
 __all__ = ["ShiftStep", "actuation_deficit", "plan_shift", "shift_alternatives", "simple_shift"]
 
-#: cost of one synchronisation and of opening clutches (shortest order first)
-SYNC_COST, RELEASE_COST = 1.0, 0.1
+#: Cost of one synchronisation and of opening clutches (shortest order first).  Integers, so that
+#: equal costs compare equal whatever the order of the sum (0.1 + 0.1 + 1.0 != 1.0 + 0.1 + 0.1).
+SYNC_COST, RELEASE_COST = 10, 1
 
 
 @dataclass(frozen=True)
@@ -148,35 +149,48 @@ def plan_shift(state_of: Callable, old: tuple, new: tuple, engine_running: bool,
     if not (goal - start) or actuated(start & goal):
         return simple
 
-    def moves(c: frozenset):
-        release, engage = sorted(c - goal), sorted(goal - c)
-        for r in range(1, len(release) + 1):
-            for sub in combinations(release, r):
-                yield "release", sub, RELEASE_COST
-        if engage and actuated(c):
-            for r in range(1, len(engage) + 1):
-                for sub in combinations(engage, r):
-                    yield "engage", sub, SYNC_COST
+    graph = _shift_graph(start, goal, ok, actuated)
+    try:
+        path = nx.dijkstra_path(graph, start, goal, weight="cost")
+    except nx.NetworkXNoPath:
+        return simple
+    return [graph.edges[a, b]["step"] for a, b in zip(path, path[1:])]
 
-    best = {start: 0.0}
-    heap = [(0.0, 0, start, ())]
-    counter = 1
-    while heap:
-        cost, _, c, path = heapq.heappop(heap)
-        if c == goal:
-            return [ShiftStep(kind, sub) for kind, sub in path]
-        if cost > best.get(c, float("inf")):
-            continue
-        for kind, sub, step_cost in moves(c):
+
+def _shift_graph(start: frozenset, goal: frozenset, ok: Callable, actuated: Callable) -> nx.DiGraph:
+    """The monotone clutch sets reachable from ``start``, one edge per release or engagement.
+
+    The edges of every node are added in a fixed order (releases before
+    engagements, fewer clutches first, sorted clutch names), and Dijkstra
+    breaks ties between equal costs by the order in which it reaches the
+    nodes, so the order chosen among equally short ones is deterministic.
+    """
+    graph = nx.DiGraph()
+    graph.add_node(start)
+    todo, seen = [start], {start}
+    while todo:
+        c = todo.pop(0)
+        for kind, sub, cost in _moves(c, goal, actuated):
             nxt = c - set(sub) if kind == "release" else c | set(sub)
             if nxt != goal and ok(nxt) is None:
                 continue
-            new_cost = cost + step_cost
-            if new_cost < best.get(nxt, float("inf")) - 1e-12:
-                best[nxt] = new_cost
-                heapq.heappush(heap, (new_cost, counter, nxt, path + ((kind, tuple(sub)),)))
-                counter += 1
-    return simple
+            graph.add_edge(c, nxt, cost=cost, step=ShiftStep(kind, tuple(sub)))
+            if nxt not in seen:
+                seen.add(nxt)
+                todo.append(nxt)
+    return graph
+
+
+def _moves(c: frozenset, goal: frozenset, actuated: Callable):
+    """Releases of clutches ``goal`` lacks, then (in a fully actuated state) engagements of those it adds."""
+    release, engage = sorted(c - goal), sorted(goal - c)
+    for r in range(1, len(release) + 1):
+        for sub in combinations(release, r):
+            yield "release", sub, RELEASE_COST
+    if engage and actuated(c):
+        for r in range(1, len(engage) + 1):
+            for sub in combinations(engage, r):
+                yield "engage", sub, SYNC_COST
 
 
 def shift_alternatives(state_of: Callable, old: tuple, new: tuple, engine_running: bool,
