@@ -33,6 +33,7 @@ __all__ = [
     "EngineOffFeatures",
     "StateVerdict",
     "mode_type",
+    "needs_fixed_pairs",
     "engine_off_type",
     "judge_state",
 ]
@@ -132,7 +133,8 @@ class ModeFeatures:
     series : bool
         The engine drives a generator in series.
     fixed_pairs : frozenset of frozenset of str
-        Component pairs with ``r_xy = 1`` (speeds in fixed ratio, or one held).
+        Component pairs with ``r_xy = 1`` (speeds in fixed ratio, or one held);
+        may be left empty where :func:`needs_fixed_pairs` is False.
     """
 
     dof: int
@@ -189,6 +191,22 @@ def mode_type(f: ModeFeatures) -> int | None:
     if f.dof == 3 and n_mg == 2:
         return int(ModeType.COMPOUND_SPLIT_3DOF)
     return None
+
+
+def needs_fixed_pairs(dof: int, engine_off: bool, engine_coupled: bool, series: bool) -> bool:
+    """Whether :func:`mode_type` reads :attr:`ModeFeatures.fixed_pairs` for such a state.
+
+    Parameters
+    ----------
+    dof : int
+    engine_off, engine_coupled, series : bool
+
+    Returns
+    -------
+    bool
+        True only for the dof-2 engine-coupled states (types 3, 5, 6, 10, 12).
+    """
+    return dof == 2 and engine_coupled and not engine_off and not series
 
 
 @dataclass(frozen=True)
@@ -308,9 +326,12 @@ def judge_state(
     engine_off = bool(locked[ENG] or (not coupled[ENG] and series_mg is None))
     if reason:
         return StateVerdict(INFEASIBLE, reason, dof, tuple(active), series_mg, engine_off, None)
-    fixed = frozenset(
-        frozenset((COMPONENTS[i], COMPONENTS[j])) for i in range(4) for j in range(i + 1, 4) if pair_rank(i, j) == 1
-    )
+    fixed: frozenset = frozenset()
+    if needs_fixed_pairs(dof, engine_off, bool(coupled[ENG]), series_mg is not None):
+        # the ranks are the costly part of the fast path, so only when the rules look at them
+        fixed = frozenset(
+            frozenset((COMPONENTS[i], COMPONENTS[j])) for i in range(4) for j in range(i + 1, 4) if pair_rank(i, j) == 1
+        )
     features = ModeFeatures(
         dof=dof,
         engine_off=engine_off,

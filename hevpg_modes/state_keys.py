@@ -391,7 +391,7 @@ def classify_key(key: Sequence[IntRow], inertias: Sequence[Fraction] | None = No
     space, so with ``K = Bᵀ`` it is ``Bᵀ G⁻¹ B``, ``G = B J Bᵀ``.  Only its
     output row is needed: ``A*[out, x] = uᵀ b_x`` with ``G u = b_out``.
     """
-    inertias = tuple(inertias or component_inertias())
+    inertias = component_inertias() if inertias is None else tuple(inertias)
     cache = key_class_cache(inertias, int(max_dof))
     key = tuple(tuple(r) for r in key)
     kc = cache.get(key)
