@@ -36,8 +36,8 @@ from hevpg_modes.simulation.policy import (
     StateFeedbackPolicy,
     TimeTablePolicy,
     make_policy,
-    rule_policy_frame,
 )
+from hevpg_modes.simulation.rule_policy import rule_policy_frame
 from hevpg_modes.topology import load_topology, make_topology, preset_names
 
 # A two-gear layout with a free carrier in some states (PG2.C is free until CL1

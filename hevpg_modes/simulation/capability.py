@@ -69,11 +69,33 @@ class ModeCapability:
         return int(min(max(round(output_speed_rad_s / step), 0), len(grid) - 1))
 
     def max_output_torque(self, output_speed_rad_s: float) -> float:
-        """Largest output torque at this output speed [N m] (nearest grid point; -inf: infeasible)."""
+        """Largest output torque at this output speed [N m] (nearest grid point; -inf: infeasible).
+
+        Parameters
+        ----------
+        output_speed_rad_s : float [rad/s]
+            Output-shaft speed.
+
+        Returns
+        -------
+        float [N m]
+            ``-inf`` where the mode cannot drive at this speed.
+        """
         return float(self.max_output_torque_nm[self._index(output_speed_rad_s)])
 
     def engine_speed(self, output_speed_rad_s: float) -> float:
-        """Engine speed that gives :meth:`max_output_torque` [rad/s] (NaN if none)."""
+        """Engine speed that gives :meth:`max_output_torque` [rad/s] (NaN if none).
+
+        Parameters
+        ----------
+        output_speed_rad_s : float [rad/s]
+            Output-shaft speed.
+
+        Returns
+        -------
+        float [rad/s]
+            NaN where the mode cannot drive at this speed.
+        """
         return float(self.engine_speed_rad_s[self._index(output_speed_rad_s)])
 
 

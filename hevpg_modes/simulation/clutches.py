@@ -58,7 +58,19 @@ class Clutches:
         self.loss_j = 0.0
 
     def blocked(self, label: str, t: float) -> bool:
-        """The state ``label`` is not to be requested at ``t`` (its synchronisation kept failing)."""
+        """The state ``label`` is not to be requested at ``t`` (its synchronisation kept failing).
+
+        Parameters
+        ----------
+        label : str
+            Clutch-state label.
+        t : float [s]
+            Simulation time.
+
+        Returns
+        -------
+        bool
+        """
         return self.blocked_until.get(label, -1.0) > t
 
     def _log(self, t: float, kind: str, old: GearState, new: GearState, detail: str) -> None:
@@ -69,7 +81,19 @@ class Clutches:
         })
 
     def switch(self, new: GearState, kind: str, t: float, detail: str = "") -> None:
-        """Change the clutch state, projecting the speeds (generalised momentum conserved)."""
+        """Change the clutch state, projecting the speeds (generalised momentum conserved).
+
+        Parameters
+        ----------
+        new : GearState
+            The clutch state after the change.
+        kind : str
+            Event kind written in the event log (e.g. ``"release"``, ``"lock"``).
+        t : float [s]
+            Simulation time.
+        detail : str
+            Free text for the event log.
+        """
         gb, state, xi = self.gb, self.sim.gear, self.sim.xi
         old_nodes = gb.node_speeds(state, xi)
         ke0 = state.kinetic_energy_j(xi)
@@ -143,7 +167,13 @@ class Clutches:
         self.syncing = self._advance(t)
 
     def synchronise(self, t: float) -> None:
-        """Lock the clutches whose slip is small enough, or abandon a synchronisation that takes too long."""
+        """Lock the clutches whose slip is small enough, or abandon a synchronisation that takes too long.
+
+        Parameters
+        ----------
+        t : float [s]
+            Simulation time.
+        """
         cfg, gb = self.cfg, self.gb
         syncing = self.syncing
         slips = [float(gb.slip_row(self.sim.gear, c) @ self.sim.xi) for c in syncing]
@@ -179,7 +209,19 @@ class Clutches:
             self.aborts.pop(self.target.label, None)
 
     def fine_approach(self, w_e: float, w_e_max: float) -> bool:
-        """The last approach of a synchronisation, done at high priority (no overshoot through zero)."""
+        """The last approach of a synchronisation, done at high priority (no overshoot through zero).
+
+        Parameters
+        ----------
+        w_e : float [rad/s]
+            Engine speed.
+        w_e_max : float [rad/s]
+            Engine speed limit.
+
+        Returns
+        -------
+        bool
+        """
         return bool(self.syncing) and ((self.prev_slips is not None and max(abs(x) for x in self.prev_slips)
                                         < self.cfg.sync_fine_band_rad_s)
                                        or w_e > w_e_max - self.cfg.critical_margin_rad_s)

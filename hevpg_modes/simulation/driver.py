@@ -30,7 +30,19 @@ class RoadLoad:
             np.atleast_1d(x).tolist() for x in terms)
 
     def force(self, v: float, sample: int) -> float:
-        """Road-load force [N] at speed ``v`` [m/s] on the grade of cycle sample ``sample``."""
+        """Road-load force [N] at speed ``v`` [m/s] on the grade of cycle sample ``sample``.
+
+        Parameters
+        ----------
+        v : float [m/s]
+            Vehicle speed.
+        sample : int
+            Index of the cycle sample whose grade applies.
+
+        Returns
+        -------
+        float [N]
+        """
         f = self.quadratic_n_s2_m2[sample] * v * v + self.grade_force_n[sample]
         if v > STANDSTILL_SPEED_M_S:
             f += self.rolling_n[sample] + self.linear_n_s_m[sample] * v
@@ -95,8 +107,24 @@ class Driver:
         self.standstill = False
 
     def demand(self, v_ref: float, a_ref: float, road_load_ref_n: float, v: float) -> float:
-        """Output torque demand [N m] for reference speed ``v_ref`` [m/s], acceleration ``a_ref``
-        [m/s²], road load at the reference ``road_load_ref_n`` [N] and vehicle speed ``v`` [m/s]."""
+        """Output torque demand of the driver (feed-forward plus PI on the speed error).
+
+        Parameters
+        ----------
+        v_ref : float [m/s]
+            Reference speed.
+        a_ref : float [m/s²]
+            Reference acceleration.
+        road_load_ref_n : float [N]
+            Road load at the reference speed.
+        v : float [m/s]
+            Vehicle speed.
+
+        Returns
+        -------
+        float [N m]
+            Output-shaft torque demand.
+        """
         self.error = err = v_ref - v
         f_ff = self.m * a_ref + road_load_ref_n
         f_cmd = f_ff + self.kp * err + self.integral
@@ -107,7 +135,17 @@ class Driver:
         return f_cmd * self.r / self.fd / (self.eta_fd if f_cmd >= 0 else 1.0 / self.eta_fd)
 
     def update(self, delivered_nm: float, brake_nm: float, stopped: bool) -> None:
-        """Advance the integrator with the output torque achieved [N m] (anti-windup by back-calculation)."""
+        """Advance the integrator with the output torque achieved [N m] (anti-windup by back-calculation).
+
+        Parameters
+        ----------
+        delivered_nm : float [N m]
+            Output torque the gearbox delivered.
+        brake_nm : float [N m]
+            Friction-brake torque (negative).
+        stopped : bool
+            The brakes hold the vehicle at rest.
+        """
         f_cmd = self.force_cmd_n
         f_ach = (delivered_nm + brake_nm) * self.fd / self.r if not stopped else f_cmd
         self.integral += self.dt * (self.ki * self.error + (f_ach - f_cmd) / self.tt)

@@ -85,7 +85,17 @@ class EngineControl:
         self.crank_t0 = t0
 
     def running(self, w_e: float) -> bool:
-        """The engine speed is within its fuelled range."""
+        """The engine speed is within its fuelled range.
+
+        Parameters
+        ----------
+        w_e : float [rad/s]
+            Engine speed.
+
+        Returns
+        -------
+        bool
+        """
         return self.w_min_on <= w_e <= self.w_max
 
     def step(self, t: float, sp, state: GearState, engine_on: bool, w_e: float) -> EngineCommand:
@@ -158,7 +168,15 @@ class EngineControl:
         return "eng_relaxed"
 
     def update(self, command: EngineCommand, saturated: bool) -> None:
-        """Advance the speed loop's integrator (held while an actuator saturates)."""
+        """Advance the speed loop's integrator (held while an actuator saturates).
+
+        Parameters
+        ----------
+        command : EngineCommand
+            This step's engine command (its speed error drives the integrator).
+        saturated : bool
+            An actuator sat at a bound in this step's allocation.
+        """
         if command.control_engine and not saturated:
             self.integral += self.cfg.dt_s * command.speed_error_rad_s
         elif not command.control_engine:

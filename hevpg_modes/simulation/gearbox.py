@@ -48,6 +48,8 @@ class GearState:
         The engine speed is not tied to the output speed.
     tied_ratio : tuple of float or None
         Per component: speed / output speed when tied to the output, else None.
+    locked : tuple of bool
+        Per component: held at rest by the engaged clutches.
     """
 
     clutches: tuple
@@ -70,7 +72,17 @@ class GearState:
         return self.K.shape[1]
 
     def kinetic_energy_j(self, xi: np.ndarray) -> float:
-        """``½ ξᵀ G ξ`` [J]."""
+        """``½ ξᵀ G ξ`` [J].
+
+        Parameters
+        ----------
+        xi : ndarray [rad/s]
+            Generalised speeds of this state.
+
+        Returns
+        -------
+        float [J]
+        """
         return 0.5 * float(xi @ self.G @ xi)
 
 
@@ -102,7 +114,18 @@ class Gearbox:
         self._projections: dict[tuple, np.ndarray] = {}
 
     def state(self, clutches: Sequence[str]) -> GearState:
-        """Dynamics of the state with these clutches engaged."""
+        """Dynamics of the state with these clutches engaged.
+
+        Parameters
+        ----------
+        clutches : sequence of str
+            Engaged clutches (any order).
+
+        Returns
+        -------
+        GearState
+            Cached per clutch set.
+        """
         key = tuple(sorted(set(clutches)))
         if key in self._states:
             return self._states[key]
@@ -145,6 +168,11 @@ class Gearbox:
     def projection(self, old: GearState, new: GearState) -> np.ndarray:
         """Matrix taking ξ of ``old`` to ξ of ``new`` conserving generalised momentum.
 
+        Parameters
+        ----------
+        old, new : GearState
+            Clutch states before and after the change.
+
         ``ξ_new = G_new⁻¹ N_newᵀ J N_old ξ_old``: the J-weighted least-squares
         fit of the new admissible speeds to the old node speeds, which is what
         an impulsive clutch torque does at lock-up; exact (no jump) when the
@@ -156,7 +184,20 @@ class Gearbox:
         return self._projections[key]
 
     def slip_row(self, state: GearState, clutch: str) -> np.ndarray:
-        """Row giving the slip speed ``ω_u - ω_v`` (or ``ω_u`` for a brake) of a clutch in ``state``."""
+        """Row giving the slip speed ``ω_u - ω_v`` (or ``ω_u`` for a brake) of a clutch in ``state``.
+
+        Parameters
+        ----------
+        state : GearState
+            The clutch state.
+        clutch : str
+            Clutch name.
+
+        Returns
+        -------
+        ndarray
+            Row ``r`` with slip ``= r @ ξ`` [rad/s].
+        """
         a, b = self.topology.clutches[clutch]
         row = state.node_map[self.node_index[a]].copy()
         if b != GROUND:
@@ -164,7 +205,19 @@ class Gearbox:
         return row
 
     def node_speeds(self, state: GearState, xi: np.ndarray) -> np.ndarray:
-        """Speed of every node [rad/s]."""
+        """Speed of every node [rad/s].
+
+        Parameters
+        ----------
+        state : GearState
+            The clutch state.
+        xi : ndarray [rad/s]
+            Its generalised speeds.
+
+        Returns
+        -------
+        ndarray [rad/s]
+        """
         return state.node_map @ xi
 
 

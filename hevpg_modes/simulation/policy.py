@@ -18,9 +18,10 @@ of a vehicle that is elsewhere.  This module offers both:
     O(1) per step.  It keeps working when the vehicle is off schedule.
 
 A *policy frame* is a DataFrame with the columns of ``hevpg dp`` (see
-:data:`POLICY_COLUMNS`), one row per cycle step; :func:`rule_policy_frame`
-builds one from a simple rule (1EV below a power threshold, input split above)
-so the simulation can be exercised without the DP, and :func:`load_policy_frame`
+:data:`POLICY_COLUMNS`), one row per cycle step;
+:func:`~hevpg_modes.simulation.rule_policy.rule_policy_frame` builds one from a
+simple rule (1EV below a power threshold, input split above) so the
+simulation can be exercised without the DP, and :func:`load_policy_frame`
 reads one from CSV.
 
 References
@@ -32,14 +33,13 @@ References
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
 import pandas as pd
+from scipy.spatial import cKDTree
 
-from ..classify import classify_topology
 from ..dynamics import parse_state
 from ..errors import HevpgError, PolicyError
 from ..topology import Topology
@@ -53,7 +53,6 @@ __all__ = [
     "StateFeedbackPolicy",
     "make_policy",
     "load_policy_frame",
-    "rule_policy_frame",
 ]
 
 #: Columns a policy frame must have (the ``hevpg dp`` frame has these and more).
@@ -184,7 +183,23 @@ class Policy:
         self._mg2_speed = frame["mg2_speed_rad_s"].to_numpy(dtype=float) if "mg2_speed_rad_s" in frame else nan
 
     def setpoint(self, time_s: float, speed_m_s: float, torque_demand_nm: float, soc: float) -> SetPoint:
-        """Set-point for the current instant (see the subclasses)."""
+        """Set-point for the current instant (see the subclasses).
+
+        Parameters
+        ----------
+        time_s : float [s]
+            Simulation time.
+        speed_m_s : float [m/s]
+            Measured vehicle speed.
+        torque_demand_nm : float [N m]
+            Driver's output torque demand.
+        soc : float [-]
+            Battery state of charge.
+
+        Returns
+        -------
+        SetPoint
+        """
         raise NotImplementedError
 
     def reset(self) -> None:
@@ -273,6 +288,19 @@ class TimeTablePolicy(Policy):
                     self._start_row[i] = int(j)
 
     def setpoint(self, time_s, speed_m_s=0.0, torque_demand_nm=0.0, soc=0.0) -> SetPoint:
+        """The row that covers ``time_s`` (with the start and shift previews).
+
+        Parameters
+        ----------
+        time_s : float [s]
+            Simulation time.
+        speed_m_s, torque_demand_nm, soc : float [m/s, N m, -]
+            Measured state; ignored (a time table does not read it).
+
+        Returns
+        -------
+        SetPoint
+        """
         x = (time_s - self._t0) / self._dt
         n = self._row_mode.size
         k = min(max(int(x), 0), n - 1)
@@ -351,25 +379,17 @@ class StateFeedbackPolicy(Policy):
         winner = np.empty(n_cells, dtype=int)
         table = np.column_stack([self._engine_speed, self._engine_torque, self._mg1_torque, self._mg2_torque])
         row_mode = self._row_mode[rows]
-        chunk = max(1, 2_000_000 // max(len(rows), 1))
-        for start in range(0, n_cells, chunk):
-            block = cells[start:start + chunk]
-            d2 = ((block[:, None, :] - samples[None, :, :]) ** 2).sum(axis=2)
-            if k < len(rows):
-                nearest = np.argpartition(d2, k - 1, axis=1)[:, :k]
-            else:
-                nearest = np.tile(np.arange(len(rows)), (block.shape[0], 1))
-            for i, nn in enumerate(nearest):
-                c = start + i
-                modes = row_mode[nn]
-                counts = np.bincount(modes, minlength=n_modes)
-                votes[c] = counts / k
-                best = counts.max()
-                order = nn[np.argsort(d2[i, nn])]
-                # ties go to the nearest neighbour's mode
-                winner[c] = next(int(row_mode[j]) for j in order if counts[row_mode[j]] == best)
-                for m in np.flatnonzero(counts):
-                    values[c, m] = table[rows[nn[modes == m]]].mean(axis=0)
+        nearest = _nearest_rows(cells, samples, k)
+        for c, nn in enumerate(nearest):
+            modes = row_mode[nn]
+            counts = np.bincount(modes, minlength=n_modes)
+            votes[c] = counts / k
+            best = counts.max()
+            order = nn[np.argsort(((cells[c] - samples[nn]) ** 2).sum(axis=1), kind="stable")]
+            # ties go to the nearest neighbour's mode
+            winner[c] = next(int(row_mode[j]) for j in order if counts[row_mode[j]] == best)
+            for m in np.flatnonzero(counts):
+                values[c, m] = table[rows[nn[modes == m]]].mean(axis=0)
         shape = V.shape
         self._winner = winner.reshape(shape).tolist()
         self._votes = votes.reshape(shape + (n_modes,))
@@ -394,6 +414,22 @@ class StateFeedbackPolicy(Policy):
         ``confirm_s`` before it is adopted.  (A map without memory chatters
         between modes wherever their regions meet, and every change costs a
         clutch synchronisation or an engine start.)
+
+        Parameters
+        ----------
+        time_s : float [s]
+            Simulation time (for the confirmation delay).
+        speed_m_s : float [m/s]
+            Measured vehicle speed.
+        torque_demand_nm : float [N m]
+            Driver's output torque demand.
+        soc : float [-]
+            Battery state of charge.
+
+        Returns
+        -------
+        SetPoint
+            Engine speed rate 0, MG speed set-points NaN.
         """
         i = self._index(self._v_grid, speed_m_s, self._steps[0])
         j = self._index(self._T_grid, torque_demand_nm, self._steps[1])
@@ -423,8 +459,56 @@ class StateFeedbackPolicy(Policy):
         return SetPoint(int(held), w, 0.0, te, t1, t2, float("nan"), float("nan"))
 
 
+def _nearest_rows(cells: np.ndarray, samples: np.ndarray, k: int) -> np.ndarray:
+    """Indices of the ``k`` samples nearest each cell (the same ones as a comparison with every sample).
+
+    A k-d tree proposes ``k + 3`` candidates and their squared distances are
+    recomputed as the full comparison computes them; where that makes the
+    ``k`` nearest unambiguous they are taken, nearest first (equal distances:
+    lower index first).  Where the ``k``-th and the next candidate are equally
+    far, or the tree's rounding could hide a nearer sample, the cell falls
+    back to ``np.argpartition`` over every sample, so that a tie at the
+    boundary is broken as the brute-force search always broke it.
+    """
+    n = len(samples)
+    if k >= n:
+        return np.tile(np.arange(n), (len(cells), 1))
+    extra = min(n, k + 3)
+    dist, idx = cKDTree(samples).query(cells, k=extra)
+    idx = idx.reshape(len(cells), extra)
+    dist = dist.reshape(len(cells), extra)
+    nearest = np.empty((len(cells), k), dtype=int)
+    for c in range(len(cells)):
+        cand = idx[c]
+        d2 = ((cells[c] - samples[cand]) ** 2).sum(axis=1)
+        order = np.lexsort((cand, d2))
+        sure = extra == n or dist[c, -1] > dist[c, k - 1] * (1 + 1e-9) + 1e-12
+        if sure and d2[order[k - 1]] < d2[order[k]]:
+            nearest[c] = cand[order[:k]]
+        else:
+            d2 = ((cells[c] - samples) ** 2).sum(axis=1)
+            nearest[c] = np.argpartition(d2, k - 1)[:k]
+    return nearest
+
+
 def make_policy(frame: pd.DataFrame, topology: Topology, kind: str = "table", **options) -> Policy:
-    """Build a policy of ``kind`` (``"table"`` or ``"feedback"``) from a policy frame."""
+    """Build a policy of ``kind`` from a policy frame.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        Policy frame (see :data:`POLICY_COLUMNS`).
+    topology : Topology
+        The topology the frame's clutch states belong to.
+    kind : {"table", "feedback"}
+        :class:`TimeTablePolicy` or :class:`StateFeedbackPolicy`.
+    **options
+        Keyword arguments of that class.
+
+    Returns
+    -------
+    Policy
+    """
     kinds = {"table": TimeTablePolicy, "feedback": StateFeedbackPolicy}
     if kind not in kinds:
         raise PolicyError(f"unknown policy kind {kind!r}; valid kinds: {sorted(kinds)}")
@@ -432,7 +516,18 @@ def make_policy(frame: pd.DataFrame, topology: Topology, kind: str = "table", **
 
 
 def load_policy_frame(path) -> pd.DataFrame:
-    """Read a policy frame from a CSV file (as written by ``hevpg dp --out``)."""
+    """Read a policy frame from a CSV file (as written by ``hevpg dp --out``).
+
+    Parameters
+    ----------
+    path : str or path-like
+        The CSV file.
+
+    Returns
+    -------
+    pandas.DataFrame
+        The validated frame.
+    """
     path = Path(path)
     if not path.exists():
         raise FileNotFoundError(f"policy file not found: {path}")
@@ -441,172 +536,3 @@ def load_policy_frame(path) -> pd.DataFrame:
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
         raise PolicyError(f"cannot read policy file {path}: {exc}") from None
     return _check_frame(frame)
-
-
-# ---------------------------------------------------------------------------
-# A simple rule-based policy frame (development, tests, and a DP-free option)
-# ---------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class RuleSettings:
-    """Thresholds of :func:`rule_policy_frame`.
-
-    Attributes
-    ----------
-    ev_power_w : float [W]
-        Output power below which the vehicle drives electrically.
-    ev_speed_m_s : float [m/s]
-        Speed above which the engine is always on.
-    soc_target : float [-]
-        SoC the engine's extra charging power steers towards.
-    charge_power_w_per_soc : float [W]
-        Extra engine power per unit of SoC below ``soc_target``.
-    """
-
-    ev_power_w: float = 12e3
-    ev_speed_m_s: float = 22.0
-    soc_target: float = 0.75
-    charge_power_w_per_soc: float = 200e3
-
-
-def rule_policy_frame(topology: Topology, cycle, powertrain=None, settings: RuleSettings = RuleSettings()) -> pd.DataFrame:
-    """A policy frame from a simple rule: EV below a power threshold, a split mode above.
-
-    The rule uses, per cycle step (quasi-static, like the DP): an engine-off
-    operating mode with no free speed (1EV or 2EV) when the output power is
-    below ``ev_power_w`` and the speed below ``ev_speed_m_s``; otherwise a
-    clutch state whose controls are one free speed and one free torque, both
-    the engine's (input / output / compound split), with the engine power
-    ``P_out + charge`` put on its best-efficiency speed.  Demand beyond
-    capability is clipped and reported in ``shortfall_nm``.
-
-    It needs at least one such split state; presets without one raise
-    :class:`PolicyError`.
-    """
-    from ..components.params import load_powertrain
-
-    pt = powertrain or load_powertrain()
-    veh, eng = pt.vehicle, pt.engine
-    useful = classify_topology(topology).useful()
-    ev_modes, split_modes = [], []
-    for s in useful:
-        c = s.controls
-        if c is not None and c.free_speeds == ("engine",) and c.free_torques == ("engine",):
-            split_modes.append(s)
-        off = s.engine_off_controls if s.engine_off_controls is not None else (
-            c if s.mode_type in (1, 4, 11) else None)
-        if off is not None and not off.free_speeds:
-            ev_modes.append((s, off))
-    if not split_modes or not ev_modes:
-        raise PolicyError(
-            f"rule policy: topology {topology.name!r} needs a split state (free speed and torque of the "
-            f"engine) and an EV state; use --policy dp"
-        )
-    split = split_modes[0]
-    n = cycle.n_steps
-    vm = cycle.step_mean_speed_m_s
-    acc = cycle.step_acceleration_m_s2
-    force = veh.road_load_force_n(vm, acc)
-    T_out = veh.output_shaft_torque_nm(force)
-    w_out = veh.output_shaft_speed_rad_s(vm)
-    w_grid = np.linspace(eng.min_speed_on_rad_s + 5, eng.max_speed_rad_s - 10, 60)
-    soc = pt.initial_soc
-    rows = []
-    for k in range(n):
-        Tk, wk = float(T_out[k]), float(w_out[k])
-        row = dict(time_s=float(cycle.time_s[k]), speed_m_s=float(vm[k]), output_speed_rad_s=wk,
-                   output_torque_demand_nm=Tk, brake_torque_nm=0.0, shortfall_nm=0.0)
-        p_out = Tk * wk
-        choice = None
-        if (p_out < settings.ev_power_w and vm[k] < settings.ev_speed_m_s) or Tk <= 0:
-            for s, rel in ev_modes:
-                res = _quasi_static(pt, rel, wk, Tk, None, None)
-                if res is not None:
-                    choice = (s, False, res)
-                    break
-        if choice is None:
-            p_e = max(p_out, 0.0) + settings.charge_power_w_per_soc * (settings.soc_target - soc)
-            p_e = float(np.clip(p_e, 4e3, 0.95 * (eng.max_power_w or 50e3)))
-            tq = p_e / w_grid
-            fuel = eng.fuel_rate_g_s(w_grid, tq)
-            best = None
-            for j in np.argsort(np.nan_to_num(fuel, nan=np.inf)):
-                if not np.isfinite(fuel[j]):
-                    break
-                res = _quasi_static(pt, split.controls, wk, Tk, float(w_grid[j]), float(tq[j]))
-                if res is not None:
-                    best = res
-                    break
-            if best is not None:
-                choice = (split, True, best)
-        if choice is None:
-            for s, rel in ev_modes:
-                res = _quasi_static(pt, rel, wk, Tk, None, None)
-                if res is not None:
-                    choice = (s, False, res)
-                    break
-        if choice is None:
-            # beyond capability: the EV mode that delivers most, shortfall reported
-            best = None
-            for s, rel in ev_modes:
-                for scale in np.linspace(1.0, 0.0, 41):
-                    res = _quasi_static(pt, rel, wk, Tk * scale, None, None)
-                    if res is not None:
-                        break
-                if best is None or scale > best[0]:
-                    best = (scale, s, res)
-            scale, s, res = best
-            choice = (s, False, res)
-            delivered = Tk * scale
-            if Tk > 0:
-                row["shortfall_nm"] = Tk - delivered
-            else:
-                row["brake_torque_nm"] = Tk - delivered
-        s, on, res = choice
-        speeds, torques, p_batt, fuel_rate = res
-        row.update(
-            clutch_state=s.label, mode_type=s.mode_type if on else (s.engine_off_type or s.mode_type),
-            engine_on=on, engine_speed_rad_s=speeds[1], engine_torque_nm=torques[1],
-            mg1_speed_rad_s=speeds[2], mg1_torque_nm=torques[2], mg2_speed_rad_s=speeds[3],
-            mg2_torque_nm=torques[3], output_torque_nm=torques[0], battery_power_w=p_batt,
-            fuel_rate_g_s=fuel_rate, soc=soc,
-        )
-        rows.append(row)
-        soc = float(soc + pt.battery.soc_change(soc, p_batt, cycle.dt_s))
-    return pd.DataFrame(rows)
-
-
-def _quasi_static(pt, rel, w_out, T_out, w_e, T_e):
-    """Speeds, torques, battery power and fuel rate of one operating point, or None if inadmissible."""
-    u = [w_out] + ([w_e] if rel.free_speeds else [])
-    speeds = np.nan_to_num(rel.speed_matrix @ np.array(u, dtype=float))
-    if rel.free_torques == ("engine",):
-        torques = rel.torque_matrix @ np.array([T_out, T_e])
-    elif rel.free_torques:
-        # a free MG torque (2EV): try a few splits, keep the least electrical power
-        best = None
-        for x in np.linspace(-200, 200, 41):
-            tq = rel.torque_matrix @ np.array([T_out, x])
-            p = _electric(pt, speeds, tq)
-            if p is not None and (best is None or p < best[0]):
-                best = (p, tq)
-        if best is None:
-            return None
-        torques = best[1]
-    else:
-        torques = rel.torque_matrix @ np.array([T_out])
-    p_batt = _electric(pt, speeds, torques)
-    if p_batt is None:
-        return None
-    fuel = 0.0
-    if T_e is not None:
-        fuel = float(pt.engine.fuel_rate_g_s(speeds[1], torques[1]))
-        if not np.isfinite(fuel):
-            return None
-    return speeds.tolist(), torques.tolist(), p_batt, fuel
-
-
-def _electric(pt, speeds, torques):
-    p = float(pt.mg1.electrical_power_w(speeds[2], torques[2]) + pt.mg2.electrical_power_w(speeds[3], torques[3]))
-    return p if np.isfinite(p) else None

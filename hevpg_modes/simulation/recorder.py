@@ -55,13 +55,29 @@ class Recorder:
         self.state_codes: dict[str, int] = {}
 
     def code(self, label: str) -> int:
-        """Integer code of a clutch-state label (in order of first appearance)."""
+        """Integer code of a clutch-state label (in order of first appearance).
+
+        Parameters
+        ----------
+        label : str
+            Clutch-state label.
+
+        Returns
+        -------
+        int
+        """
         if label not in self.state_codes:
             self.state_codes[label] = len(self.state_codes)
         return self.state_codes[label]
 
     def finish_chunk(self, end: int) -> None:
-        """Battery power and SoC of the steps recorded since the last call, up to ``end``."""
+        """Battery power and SoC of the steps recorded since the last call, up to ``end``.
+
+        Parameters
+        ----------
+        end : int
+            Index after the last step of the chunk.
+        """
         if end <= self.chunk_start:
             return
         rec = self.rec
@@ -81,7 +97,41 @@ class Recorder:
                shortfall: float, t_road: float, fuelled: bool, speeds: tuple, state_label: str,
                request_label: str, synchronising: bool, w_end, hold_j: float, engine_hold_j: float,
                engine_stop_torque_nm: float) -> None:
-        """Store step ``k`` (speeds at its start, torques over it, ``w_end`` at its end)."""
+        """Store step ``k`` (speeds at its start, torques over it, ``w_end`` at its end).
+
+        Parameters
+        ----------
+        k : int
+            Step index.
+        t : float [s]
+            Time at the step's start.
+        v_ref, v : float [m/s]
+            Reference and vehicle speed.
+        force_cmd_n : float [N]
+            Driver's tractive-force command.
+        t_dem : float [N m]
+            Output torque demand.
+        alloc : Allocation
+            The step's torques.
+        shortfall : float [N m]
+            Demand the powertrain could not deliver.
+        t_road : float [N m]
+            Road load at the output shaft.
+        fuelled : bool
+            The engine is fuelled.
+        speeds : tuple of float [rad/s]
+            Output, engine, MG1 and MG2 speeds at the step's start.
+        state_label, request_label : str
+            Clutch state held and clutch state requested.
+        synchronising : bool
+            A synchronisation is under way.
+        w_end : ndarray [rad/s]
+            Output, engine, MG1 and MG2 speeds at the step's end.
+        hold_j, engine_hold_j : float [J]
+            Energy taken by holding a node at rest (the engine's separately).
+        engine_stop_torque_nm : float [N m]
+            Torque used to stop the engine.
+        """
         R = self.rec
         T = alloc.torques
         R["time_s"][k] = t

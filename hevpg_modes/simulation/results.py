@@ -40,7 +40,17 @@ class SimResult:
         return dict(self.summary)
 
     def to_frame(self, every_s: float | None = None) -> pd.DataFrame:
-        """The time series, optionally thinned to one row every ``every_s`` seconds."""
+        """The time series, optionally thinned to one row every ``every_s`` seconds.
+
+        Parameters
+        ----------
+        every_s : float [s], optional
+            Row spacing of the thinned series (None: every step).
+
+        Returns
+        -------
+        pandas.DataFrame
+        """
         if every_s is None:
             return self.frame
         t = self.frame["time_s"].to_numpy()
@@ -57,6 +67,15 @@ def speed_tracking(frame: pd.DataFrame, shortfall_tol_nm: float = 1.0, recover_k
     the speed error is back below ``recover_kmh``.  The rest of the time the
     powertrain can follow the cycle; the RMS over it measures the controllers,
     the RMS over the whole cycle also the vehicle's lack of torque.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        The simulation's time series (:attr:`SimResult.frame`).
+    shortfall_tol_nm : float [N m]
+        Torque shortfall that starts an episode.
+    recover_kmh : float [km/h]
+        Speed error below which an episode ends.
 
     Returns
     -------
@@ -93,7 +112,20 @@ def speed_tracking(frame: pd.DataFrame, shortfall_tol_nm: float = 1.0, recover_k
 
 
 def torque_vs_policy(frame: pd.DataFrame, policy) -> float:
-    """RMS difference [N m] between the simulated output torque and the policy's, on the policy's time base."""
+    """RMS difference [N m] between the simulated output torque and the policy's, on the policy's time base.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        The simulation's time series (:attr:`SimResult.frame`).
+    policy : Policy
+        The policy simulated (its frame gives the reference torque).
+
+    Returns
+    -------
+    float [N m]
+        NaN when the policy frame has no ``output_torque_nm``.
+    """
     pf = policy.frame
     if "output_torque_nm" not in pf:
         return float("nan")

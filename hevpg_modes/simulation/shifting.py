@@ -87,7 +87,15 @@ def actuation_deficit(state, engine_running: bool) -> int:
 def simple_shift(old, new) -> list[ShiftStep]:
     """The simplest order: open every clutch ``new`` lacks, then synchronise and close the ones it adds.
 
-    ``old`` and ``new`` are clutch tuples or GearStates (their ``clutches``).
+    Parameters
+    ----------
+    old, new : tuple of str or GearState
+        Engaged clutches before and after the shift (of a GearState: its ``clutches``).
+
+    Returns
+    -------
+    list of ShiftStep
+        At most one release and one engagement.
     """
     old = set(getattr(old, "clutches", old))
     new = set(getattr(new, "clutches", new))
@@ -204,6 +212,11 @@ def shift_alternatives(state_of: Callable, old: tuple, new: tuple, engine_runnin
     tries the next order the next time it asks for the same shift (measured
     on 3PG-2, CL2 -> CL2+CL3+CL4: synchronising both clutches at once, or CL3
     first, is abandoned again and again; CL4 first completes).
+
+    Parameters
+    ----------
+    state_of, old, new, engine_running, allowed
+        As :func:`plan_shift`.
 
     Returns
     -------

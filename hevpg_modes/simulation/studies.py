@@ -28,20 +28,30 @@ def policy_frame(topology, cycle, policy="dp", powertrain=None, dp_shift_cost_g:
 
     Parameters
     ----------
-    topology, cycle
-        As :func:`simulate`.
+    topology : Topology
+        The powertrain topology.
+    cycle : DriveCycle
+        The drive cycle the policy is built for.
     policy : {"dp", "rule"}, path, or DataFrame
         ``"dp"``: run :func:`hevpg_modes.dp.run_dp` (charge-sustaining, with
-        ``dp_shift_cost_g``); ``"rule"``: :func:`hevpg_modes.policy.rule_policy_frame`;
+        ``dp_shift_cost_g``); ``"rule"``: :func:`~hevpg_modes.simulation.rule_policy.rule_policy_frame`;
         a path: a CSV written by ``hevpg dp --out``; a DataFrame: used as is.
+    powertrain : Powertrain, optional
+        Component set (default: :func:`~hevpg_modes.components.params.load_powertrain`).
+    dp_shift_cost_g : float [g]
+        The DP's fixed cost per change of operating mode (see :data:`DEFAULT_DP_SHIFT_COST_G`).
     dp_options : dict, optional
         More keyword arguments of ``run_dp``.
 
     Returns
     -------
-    (pandas.DataFrame, DPResult or None)
+    frame : pandas.DataFrame
+        The policy frame (columns of :data:`~hevpg_modes.simulation.policy.POLICY_COLUMNS`).
+    dp_result : DPResult or None
+        The DP result when ``policy == "dp"``, else None.
     """
-    from .policy import load_policy_frame, rule_policy_frame
+    from .policy import load_policy_frame
+    from .rule_policy import rule_policy_frame
 
     if isinstance(policy, pd.DataFrame):
         return policy, None
@@ -59,11 +69,35 @@ def policy_frame(topology, cycle, policy="dp", powertrain=None, dp_shift_cost_g:
 def run_simulation(topology, cycle="us06", policy="dp", supervisor: str = "table", powertrain=None,
                    config: SimConfig | None = None, dp_shift_cost_g: float = DEFAULT_DP_SHIFT_COST_G,
                    progress=None):
-    """Load what is named, build the policy, simulate; return ``(SimResult, DPResult or None)``.
+    """Load what is named, build the policy, simulate.
 
-    ``topology`` and ``cycle`` may be names (presets, bundled cycles) or
-    objects; ``supervisor`` is ``"table"`` (the thesis's time-indexed table)
-    or ``"feedback"`` (state-feedback map), see :mod:`hevpg_modes.policy`.
+    Parameters
+    ----------
+    topology : str or Topology
+        A preset name or a topology.
+    cycle : str or DriveCycle
+        A bundled cycle's name or a cycle.
+    policy : {"dp", "rule"}, path, or DataFrame
+        Where the policy frame comes from (see :func:`policy_frame`).
+    supervisor : {"table", "feedback"}
+        ``"table"``: the thesis's time-indexed table; ``"feedback"``: the
+        state-feedback map (see :mod:`hevpg_modes.simulation.policy`).
+    powertrain : Powertrain, optional
+        Component set (default: :func:`~hevpg_modes.components.params.load_powertrain`).
+    config : SimConfig, optional
+        Simulation settings (default: ``SimConfig()``).
+    dp_shift_cost_g : float [g]
+        The DP's fixed cost per change of operating mode.
+    progress : callable, optional
+        Passed to :func:`~hevpg_modes.simulation.loop.simulate` (progress reports).
+
+    Returns
+    -------
+    result : SimResult
+        The simulation; with a DP policy its summary also holds
+        ``dp_total_fuel_g`` [g], ``dp_soc_final`` [-] and ``fuel_vs_dp_percent`` [%].
+    dp_result : DPResult or None
+        The DP result when ``policy == "dp"``.
     """
     from ..components.params import load_powertrain
     from ..cycles import load_cycle
@@ -91,18 +125,33 @@ def simulate_all(cycle="us06", topologies: Sequence[str] | None = None, supervis
                  dp_shift_cost_g: float = DEFAULT_DP_SHIFT_COST_G, log=None) -> tuple[pd.DataFrame, dict]:
     """Simulate the presets under their DP policies; one row each beside the DP and Table 4.1.
 
+    Parameters
+    ----------
+    cycle : str or DriveCycle
+        A bundled cycle's name or a cycle.
+    topologies : sequence of str, optional
+        Preset names (default: the thesis presets, :data:`~hevpg_modes.constants.THESIS_PRESETS`).
+    supervisor : {"table", "feedback"}
+        As :func:`run_simulation`.
+    powertrain : Powertrain, optional
+        Component set (default: :func:`~hevpg_modes.components.params.load_powertrain`).
+    config : SimConfig, optional
+        Simulation settings.
+    dp_shift_cost_g : float [g]
+        The DP's fixed cost per change of operating mode.
+    log : callable, optional
+        ``log(message)``, called before each preset.
+
     Returns
     -------
-    (pandas.DataFrame, dict)
-        The table, and ``{topology: SimResult}``.  Presets that are not
-        installed are skipped (and logged).
+    table : pandas.DataFrame
+        One row per preset: speed tracking [km/h], shortfall [s], fuels [g],
+        final SoC [-], clutch events, runtime [s], and the thesis's Table 4.1
+        values where it has the preset.
+    results : dict
+        ``{topology name: SimResult}``.
     """
-    from ..topology import preset_names
-
-    names = list(topologies) if topologies else [p for p in THESIS_PRESETS if p in preset_names()]
-    missing = [p for p in THESIS_PRESETS if topologies is None and p not in preset_names()]
-    if missing and log:
-        log(f"presets not installed, skipped: {missing}")
+    names = list(topologies) if topologies else list(THESIS_PRESETS)
     thesis = thesis_table_4_1()
     rows, results = [], {}
     for name in names:
@@ -142,7 +191,18 @@ def simulate_all(cycle="us06", topologies: Sequence[str] | None = None, supervis
 
 
 def format_all_table(table: pd.DataFrame) -> str:
-    """Plain-text form of :func:`simulate_all`'s table."""
+    """Plain-text form of :func:`simulate_all`'s table.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        The table of :func:`simulate_all` (columns it lacks are left out).
+
+    Returns
+    -------
+    str
+        Right-aligned columns and a legend line; NaN shown as ``-``.
+    """
     cols = [("topology", "topology", "{}"), ("speed_rms_kmh", "RMS km/h", "{:.2f}"),
             ("speed_rms_followable_kmh", "RMS foll.", "{:.2f}"), ("speed_max_error_kmh", "max km/h", "{:.1f}"),
             ("shortfall_s", "short s", "{:.1f}"), ("total_fuel_g", "sim g", "{:.1f}"),

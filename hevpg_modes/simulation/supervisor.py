@@ -66,7 +66,21 @@ class Supervisor:
         return self.modes[self.mode_idx][1]
 
     def speeds_ok(self, st: GearState, w_out: float, engine_on: bool = False) -> bool:
-        """Speeds tied to the output within the components' ranges (a fuelled engine within its fuelled range)."""
+        """Speeds tied to the output within the components' ranges (a fuelled engine within its fuelled range).
+
+        Parameters
+        ----------
+        st : GearState
+            The clutch state.
+        w_out : float [rad/s]
+            Output-shaft speed.
+        engine_on : bool
+            The engine is to be fuelled.
+
+        Returns
+        -------
+        bool
+        """
         for c in (ENG, MG1, MG2):
             ratio = st.tied_ratio[c]
             if ratio is None or st.locked[c]:
@@ -80,7 +94,19 @@ class Supervisor:
         return True
 
     def feasible(self, i: int, w_out: float) -> bool:
-        """Mode ``i`` can be executed at this output speed [rad/s]."""
+        """Mode ``i`` can be executed at this output speed [rad/s].
+
+        Parameters
+        ----------
+        i : int
+            Index into the policy's modes.
+        w_out : float [rad/s]
+            Output-shaft speed.
+
+        Returns
+        -------
+        bool
+        """
         st, on = self.modes[i]
         return self.speeds_ok(st, w_out, on)
 

@@ -1,0 +1,199 @@
+"""A policy frame from a simple rule: 1EV below a power threshold, input split above.
+
+:func:`rule_policy_frame` lets the forward simulation run without the DP
+(development, tests, and a DP-free option of ``hevpg simulate``); the frame
+has the columns of :data:`hevpg_modes.simulation.policy.POLICY_COLUMNS`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from ..classify import classify_topology
+from ..components.params import load_powertrain
+from ..errors import PolicyError
+from ..topology import Topology
+
+__all__ = ["RuleSettings", "rule_policy_frame"]
+
+
+@dataclass(frozen=True)
+class RuleSettings:
+    """Thresholds of :func:`rule_policy_frame`.
+
+    Attributes
+    ----------
+    ev_power_w : float [W]
+        Output power below which the vehicle drives electrically.
+    ev_speed_m_s : float [m/s]
+        Speed above which the engine is always on.
+    soc_target : float [-]
+        SoC the engine's extra charging power steers towards.
+    charge_power_w_per_soc : float [W]
+        Extra engine power per unit of SoC below ``soc_target``.
+    """
+
+    ev_power_w: float = 12e3
+    ev_speed_m_s: float = 22.0
+    soc_target: float = 0.75
+    charge_power_w_per_soc: float = 200e3
+
+
+def rule_policy_frame(topology: Topology, cycle, powertrain=None, settings: RuleSettings = RuleSettings()) -> pd.DataFrame:
+    """A policy frame from a simple rule: EV below a power threshold, a split mode above.
+
+    The rule uses, per cycle step (quasi-static, like the DP): an engine-off
+    operating mode with no free speed (1EV or 2EV) when the output power is
+    below ``ev_power_w`` and the speed below ``ev_speed_m_s``; otherwise a
+    clutch state whose controls are one free speed and one free torque, both
+    the engine's (input / output / compound split), with the engine power
+    ``P_out + charge`` put on its best-efficiency speed.  Demand beyond
+    capability is clipped and reported in ``shortfall_nm``.
+
+    It needs at least one such split state; presets without one raise
+    :class:`PolicyError`.
+
+    Parameters
+    ----------
+    topology : Topology
+        The powertrain topology.
+    cycle : DriveCycle
+        The drive cycle (one frame row per step).
+    powertrain : Powertrain, optional
+        Component set (default: :func:`~hevpg_modes.components.params.load_powertrain`).
+    settings : RuleSettings
+        The rule's thresholds.
+
+    Returns
+    -------
+    pandas.DataFrame
+        A policy frame (columns of :data:`~hevpg_modes.simulation.policy.POLICY_COLUMNS`
+        plus SoC [-], MG speeds [rad/s], fuel rate [g/s], battery power [W], ...).
+    """
+    pt = powertrain or load_powertrain()
+    veh, eng = pt.vehicle, pt.engine
+    useful = classify_topology(topology).useful()
+    ev_modes, split_modes = [], []
+    for s in useful:
+        c = s.controls
+        if c is not None and c.free_speeds == ("engine",) and c.free_torques == ("engine",):
+            split_modes.append(s)
+        off = s.engine_off_controls if s.engine_off_controls is not None else (
+            c if s.mode_type in (1, 4, 11) else None)
+        if off is not None and not off.free_speeds:
+            ev_modes.append((s, off))
+    if not split_modes or not ev_modes:
+        raise PolicyError(
+            f"rule policy: topology {topology.name!r} needs a split state (free speed and torque of the "
+            f"engine) and an EV state; use --policy dp"
+        )
+    split = split_modes[0]
+    n = cycle.n_steps
+    vm = cycle.step_mean_speed_m_s
+    acc = cycle.step_acceleration_m_s2
+    force = veh.road_load_force_n(vm, acc)
+    T_out = veh.output_shaft_torque_nm(force)
+    w_out = veh.output_shaft_speed_rad_s(vm)
+    w_grid = np.linspace(eng.min_speed_on_rad_s + 5, eng.max_speed_rad_s - 10, 60)
+    soc = pt.initial_soc
+    rows = []
+    for k in range(n):
+        Tk, wk = float(T_out[k]), float(w_out[k])
+        row = dict(time_s=float(cycle.time_s[k]), speed_m_s=float(vm[k]), output_speed_rad_s=wk,
+                   output_torque_demand_nm=Tk, brake_torque_nm=0.0, shortfall_nm=0.0)
+        p_out = Tk * wk
+        choice = None
+        if (p_out < settings.ev_power_w and vm[k] < settings.ev_speed_m_s) or Tk <= 0:
+            for s, rel in ev_modes:
+                res = _quasi_static(pt, rel, wk, Tk, None, None)
+                if res is not None:
+                    choice = (s, False, res)
+                    break
+        if choice is None:
+            p_e = max(p_out, 0.0) + settings.charge_power_w_per_soc * (settings.soc_target - soc)
+            p_e = float(np.clip(p_e, 4e3, 0.95 * (eng.max_power_w or 50e3)))
+            tq = p_e / w_grid
+            fuel = eng.fuel_rate_g_s(w_grid, tq)
+            best = None
+            for j in np.argsort(np.nan_to_num(fuel, nan=np.inf)):
+                if not np.isfinite(fuel[j]):
+                    break
+                res = _quasi_static(pt, split.controls, wk, Tk, float(w_grid[j]), float(tq[j]))
+                if res is not None:
+                    best = res
+                    break
+            if best is not None:
+                choice = (split, True, best)
+        if choice is None:
+            for s, rel in ev_modes:
+                res = _quasi_static(pt, rel, wk, Tk, None, None)
+                if res is not None:
+                    choice = (s, False, res)
+                    break
+        if choice is None:
+            # beyond capability: the EV mode that delivers most, shortfall reported
+            best = None
+            for s, rel in ev_modes:
+                for scale in np.linspace(1.0, 0.0, 41):
+                    res = _quasi_static(pt, rel, wk, Tk * scale, None, None)
+                    if res is not None:
+                        break
+                if best is None or scale > best[0]:
+                    best = (scale, s, res)
+            scale, s, res = best
+            choice = (s, False, res)
+            delivered = Tk * scale
+            if Tk > 0:
+                row["shortfall_nm"] = Tk - delivered
+            else:
+                row["brake_torque_nm"] = Tk - delivered
+        s, on, res = choice
+        speeds, torques, p_batt, fuel_rate = res
+        row.update(
+            clutch_state=s.label, mode_type=s.mode_type if on else (s.engine_off_type or s.mode_type),
+            engine_on=on, engine_speed_rad_s=speeds[1], engine_torque_nm=torques[1],
+            mg1_speed_rad_s=speeds[2], mg1_torque_nm=torques[2], mg2_speed_rad_s=speeds[3],
+            mg2_torque_nm=torques[3], output_torque_nm=torques[0], battery_power_w=p_batt,
+            fuel_rate_g_s=fuel_rate, soc=soc,
+        )
+        rows.append(row)
+        soc = float(soc + pt.battery.soc_change(soc, p_batt, cycle.dt_s))
+    return pd.DataFrame(rows)
+
+
+def _quasi_static(pt, rel, w_out, T_out, w_e, T_e):
+    """Speeds, torques, battery power and fuel rate of one operating point, or None if inadmissible."""
+    u = [w_out] + ([w_e] if rel.free_speeds else [])
+    speeds = np.nan_to_num(rel.speed_matrix @ np.array(u, dtype=float))
+    if rel.free_torques == ("engine",):
+        torques = rel.torque_matrix @ np.array([T_out, T_e])
+    elif rel.free_torques:
+        # a free MG torque (2EV): try a few splits, keep the least electrical power
+        best = None
+        for x in np.linspace(-200, 200, 41):
+            tq = rel.torque_matrix @ np.array([T_out, x])
+            p = _electric(pt, speeds, tq)
+            if p is not None and (best is None or p < best[0]):
+                best = (p, tq)
+        if best is None:
+            return None
+        torques = best[1]
+    else:
+        torques = rel.torque_matrix @ np.array([T_out])
+    p_batt = _electric(pt, speeds, torques)
+    if p_batt is None:
+        return None
+    fuel = 0.0
+    if T_e is not None:
+        fuel = float(pt.engine.fuel_rate_g_s(speeds[1], torques[1]))
+        if not np.isfinite(fuel):
+            return None
+    return speeds.tolist(), torques.tolist(), p_batt, fuel
+
+
+def _electric(pt, speeds, torques):
+    p = float(pt.mg1.electrical_power_w(speeds[2], torques[2]) + pt.mg2.electrical_power_w(speeds[3], torques[3]))
+    return p if np.isfinite(p) else None
