@@ -66,7 +66,7 @@ class DesignRequest:
     requirements: tuple[frozenset[int], ...]
     max_clutches: int = 3
     limit_per_layout: int = 5
-    #: Also count the engine-off operating mode of a state (MODE_TYPES.md:
+    #: Also count the engine-off operating mode of a state (docs/modes.md:
     #: zero engine torque, engine held at rest where the kinematics allow),
     #: e.g. the Prius's no-clutch state gives 1EV with the engine off.
     engine_off: bool = False

@@ -17,7 +17,7 @@ Peng, Sun et al. 2014-2015):
 With a sun of ``S`` teeth and a ring of ``R`` teeth only the ratio
 ``k = R/S`` matters (the Willis row scales), so ``S = 1, R = k`` here.
 
-The equivalent null-space route of ``MODE_TYPES.md`` is also provided:
+The equivalent null-space route of docs/modes.md is also provided:
 ``N`` spans the speeds allowed by every kinematic constraint, ``K = E N``
 the component rows, ``A* = K (Nᵀ J N)⁻¹ Kᵀ``; and the *static limit* of
 ``A*`` (nodes without a component get inertia ε → 0), which the mode
@@ -34,6 +34,8 @@ import sympy as sp
 
 from .errors import TopologyError
 from .topology import COMPONENTS, GROUND, Topology
+
+__all__ = ["parse_state", "ratio_symbols", "inertia_symbols", "node_inertias", "coefficient_matrix", "free_dynamics", "Transition", "transition_matrices", "StateDynamics", "state_dynamics", "Kinematics", "partition", "kinematics", "a_star_nullspace", "a_star_static", "EPSILON"]
 
 #: Symbol for the small inertia given to nodes that carry no component.
 EPSILON = sp.Symbol("epsilon", positive=True)
@@ -287,7 +289,7 @@ def state_dynamics(
 
 
 # ---------------------------------------------------------------------------
-# The null-space route (MODE_TYPES.md), exact and fast: the classifier's path
+# The null-space route (docs/modes.md), exact and fast: the classifier's path
 # ---------------------------------------------------------------------------
 
 

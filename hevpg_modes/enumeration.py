@@ -82,7 +82,7 @@ class EnumerationSpec:
     ratios : tuple of (int, int)
         ``(R, S)`` ring and sun teeth of each PG (default :func:`default_ratios`).
     max_dof : int
-        States with more independent speeds are infeasible (MODE_TYPES.md: 3).
+        States with more independent speeds are infeasible (docs/modes.md: 3).
     max_clutches : int or None
         Only states with at most this many clutches (None: every state).
     final_drive : str

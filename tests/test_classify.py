@@ -151,7 +151,7 @@ def test_exact_and_float_relations_agree(case):
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(topology_and_state(max_gears=3))
 def test_control_count_matches_dof_and_active_set(case):
-    """free speeds = dof - 1; free torques = active - dof - 1 (MODE_TYPES control freedom)."""
+    """free speeds = dof - 1; free torques = active - dof - 1 (docs/modes.md, control freedom)."""
     topology, state = case
     s = classify_state(topology, state)
     if s.status != USEFUL:
@@ -168,7 +168,7 @@ def test_graph_rule_agrees_with_static_limit_on_prius_states():
 
 
 def _graph_coupling(topology, state, locked):
-    """MODE_TYPES.md's graph cross-check of 'coupled' (independent of A*)."""
+    """docs/modes.md's graph cross-check of 'coupled' (independent of A*)."""
     parent = {n: n for n in topology.nodes}
     parent["ground"] = "ground"
 
@@ -222,7 +222,7 @@ def _graph_coupling(topology, state, locked):
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(topology_and_state(max_gears=3))
 def test_coupling_agrees_with_graph_rule(case):
-    """The static-limit A* coupling equals MODE_TYPES.md's torque-carrying-gear graph rule."""
+    """The static-limit A* coupling equals docs/modes.md's torque-carrying-gear graph rule."""
     topology, state = case
     s = classify_state(topology, state)
     if s.locked["output"]:
@@ -245,7 +245,7 @@ def _static_torque_forbidden(K, component):
 
 
 def test_graph_rule_counterexample_two_gears_supporting_each_other():
-    """MODE_TYPES.md's graph cross-check says 'coupled' where no static torque path exists.
+    """docs/modes.md's graph cross-check says 'coupled' where no static torque path exists.
 
     PG1 and PG2 share two component-free groups (R1 = S2 by a link, C1 = R2 by
     a clutch); the engine sits on S1, the output on C2. Each gear's groups hold

@@ -225,7 +225,7 @@ def test_max_clutches_bounds_the_states():
 
 
 # ---------------------------------------------------------------------------
-# exact fast path vs the foundation
+# exact fast path vs classify_state
 # ---------------------------------------------------------------------------
 
 
@@ -358,7 +358,7 @@ def test_useful_states_reclassify_identically_3pg_sample():
 
 
 def test_redundancy_matches_classify_topology():
-    """On a layout with a few candidate clutches, compare with the foundation's screening over subsets."""
+    """On a layout with a few candidate clutches, compare with classify_topology's screening over subsets."""
     rng = random.Random(11)
     spec = enumeration.make_spec(2)
     for layout in rng.sample(lay.unique_layouts(2), 3):
@@ -366,7 +366,7 @@ def test_redundancy_matches_classify_topology():
         cands = tuple(sorted(cands, key=lambda c: (c[1] == 6, c)))
         topo = layout.to_topology(cands, spec.ratios)
         classes = classify_topology(topo)
-        # partitions of the foundation's useful states, with their types
+        # partitions of classify_topology's useful states, with their types
         lib = {}
         for s in classes.useful():
             lab = layout.base_labels()

@@ -15,6 +15,8 @@ from ..modes import MODE_TYPE_NAMES, TYPE_SHORT
 from ..outputs.enumeration import ResultWriter, save_designs
 from .common import Progress, log, print_json
 
+__all__ = ["register", "run"]
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(

@@ -11,6 +11,8 @@ from ..dynamics import a_star_static, kinematics, parse_state, state_dynamics
 from ..topology import load_topology, preset_names
 from .common import print_json
 
+__all__ = ["register", "run"]
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
