@@ -32,8 +32,9 @@ from functools import cached_property
 
 import sympy as sp
 
+from .constants import COMPONENTS, GROUND
 from .errors import TopologyError
-from .topology import COMPONENTS, GROUND, Topology
+from .topology import Topology
 
 __all__ = ["parse_state", "ratio_symbols", "inertia_symbols", "node_inertias", "coefficient_matrix", "free_dynamics", "Transition", "transition_matrices", "StateDynamics", "state_dynamics", "Kinematics", "partition", "kinematics", "a_star_nullspace", "a_star_static", "EPSILON"]
 

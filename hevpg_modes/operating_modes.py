@@ -9,6 +9,7 @@ import numpy as np
 
 from .classify import ControlRelations, classify_topology
 from .constants import ENG
+from .modes import MODE_TYPE_NAMES
 from .topology import Topology
 
 __all__ = ["OperatingMode", "operating_modes", "StepDemand", "step_demand"]
@@ -71,8 +72,6 @@ def operating_modes(topology_or_states) -> list[OperatingMode]:
         Modes with more than two free speeds or free torques are left out
         with a warning (none of the thesis layouts has them).
     """
-    from .classify import MODE_TYPE_NAMES
-
     if isinstance(topology_or_states, Topology):
         states = classify_topology(topology_or_states).useful()
     else:

@@ -1,4 +1,4 @@
-"""Hypothesis strategies shared by the foundation tests: random valid topologies."""
+"""Hypothesis strategies shared by the topology, dynamics and classification tests: random valid topologies."""
 
 from __future__ import annotations
 

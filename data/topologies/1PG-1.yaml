@@ -1,5 +1,5 @@
 name: 1PG-1
-description: "Thesis 1PG-1 reconstructed (Fig. 3.2 unavailable) by examples/reconstruct_thesis_topologies.py, see docs/thesis_topologies.md: engine PG1.C, mg1 PG1.S, mg2 OUT, output OUT; no permanent links; CL1 joins PG1.R to MG2+output (OUT); CL2 brake on engine (PG1.C); CL3 lock-up of PG1 (PG1.R-PG1.C); 4/4 Table 3.2 rows met"
+description: "Thesis 1PG-1 reconstructed (Fig. 3.2 unavailable) by tools/reconstruct_thesis_topologies.py, see docs/thesis_topologies.md: engine PG1.C, mg1 PG1.S, mg2 OUT, output OUT; no permanent links; CL1 joins PG1.R to MG2+output (OUT); CL2 brake on engine (PG1.C); CL3 lock-up of PG1 (PG1.R-PG1.C); 4/4 Table 3.2 rows met"
 gears:
   - {name: PG1, ring_to_sun: 2.6}
 shafts: [OUT]
