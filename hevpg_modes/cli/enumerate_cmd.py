@@ -19,6 +19,13 @@ __all__ = ["register", "run"]
 
 
 def register(subparsers) -> None:
+    """Add the ``hevpg enumerate`` parser to ``subparsers``.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The sub-command collection of the ``hevpg`` parser.
+    """
     p = subparsers.add_parser(
         "enumerate",
         help="enumerate all layouts of 1-3 PGs and classify every clutch state",
@@ -60,6 +67,18 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``hevpg enumerate``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments.
+
+    Returns
+    -------
+    int
+        Exit code (0).
+    """
     spec = make_spec(
         args.pgs,
         mg2_on_output=args.mg2_on_output,

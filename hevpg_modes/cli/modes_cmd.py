@@ -15,6 +15,13 @@ __all__ = ["register", "run"]
 
 
 def register(subparsers) -> None:
+    """Add the ``hevpg modes`` parser to ``subparsers``.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The sub-command collection of the ``hevpg`` parser.
+    """
     p = subparsers.add_parser(
         "modes",
         help="classify every clutch state of a topology into the 14 mode types",
@@ -34,6 +41,18 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``hevpg modes``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments.
+
+    Returns
+    -------
+    int
+        Exit code (0).
+    """
     if args.list:
         names = preset_names()
         if args.json:
