@@ -125,8 +125,27 @@ def make_spec(
 ) -> EnumerationSpec:
     """Build an :class:`EnumerationSpec` from CLI-style options.
 
-    ``ratio`` is one ratio for every PG or one per PG (``"2.6,2.63"``); decimals
-    are read exactly (2.63 = 263/100).
+    Parameters
+    ----------
+    n_pgs : int
+        Number of planetary gears (1, 2, 3).
+    mg2_on_output : bool
+        MG2 shares the output node (required for 1 PG, as in the thesis's 1PG-1).
+    either_mg_on_output : bool
+        MG1 or MG2 shares the output node (takes precedence over ``mg2_on_output``).
+    links : int
+        Exactly this many permanent links between PGs.
+    ratio : str, float or sequence, optional
+        Ring-to-sun ratio [-], one for every PG or one per PG (``"2.6,2.63"``);
+        decimals are read exactly (2.63 = 263/100).  None: :func:`default_ratios`.
+    max_dof : int
+        States with more independent speeds are infeasible.
+    max_clutches : int, optional
+        Only states with at most this many engaged clutches (None: every state).
+
+    Returns
+    -------
+    EnumerationSpec
     """
     share = "either" if either_mg_on_output else "mg2" if mg2_on_output else "none"
     if isinstance(ratio, str):
@@ -216,12 +235,28 @@ def classify_layout(
     design: DesignRequest | None = None,
     candidates: Sequence[tuple[int, int]] | None = None,
 ) -> LayoutResult:
-    """Enumerate and classify every state of one layout.
+    """Enumerate and classify every clutch state of one layout.
 
     Useful states keep their order (clutch count, then clutch indices); a
     useful state whose ``K`` column space (equivalently ``K`` up to basis and
     static ``A*``) was already reached with fewer clutches is redundant.
-    ``candidates`` restricts the clutches (default :func:`clutch_candidates`).
+
+    Parameters
+    ----------
+    spec : EnumerationSpec
+        Ratios, dof limit, clutch limit and final drive of the run.
+    layout : Layout
+        Nodes of the engine, MG1, MG2 and output, and the permanent links.
+    keep_rows : bool
+        Keep one row per useful state in :attr:`LayoutResult.rows`.
+    design : DesignRequest, optional
+        Also search the layout for designs reaching the requested mode types.
+    candidates : sequence of (int, int), optional
+        Clutch candidates to combine (default :func:`clutch_candidates`).
+
+    Returns
+    -------
+    LayoutResult
     """
     n = layout.n_pgs
     candidates = clutch_candidates(layout) if candidates is None else tuple(candidates)
@@ -273,7 +308,24 @@ def classify_layout(
 def classify_chunk(
     spec: EnumerationSpec, layouts: Sequence[Layout], keep_rows: bool = True, design: DesignRequest | None = None
 ) -> list[LayoutResult]:
-    """Worker task: :func:`classify_layout` for each layout of a chunk (picklable, pure)."""
+    """Worker task: :func:`classify_layout` for each layout of a chunk (picklable, pure).
+
+    Parameters
+    ----------
+    spec : EnumerationSpec
+        The enumeration request.
+    layouts : sequence of Layout
+        The layouts of the chunk.
+    keep_rows : bool
+        Keep the useful-state rows of each layout.
+    design : DesignRequest, optional
+        Also search each layout for designs.
+
+    Returns
+    -------
+    list of LayoutResult
+        In the order of ``layouts``.
+    """
     return [classify_layout(spec, l, keep_rows, design) for l in layouts]
 
 
@@ -289,6 +341,19 @@ ROW_COLUMNS = [
 
 
 def rows_frame(layout_id: int, result: LayoutResult):
+    """One row per useful clutch state of a layout (columns :data:`ROW_COLUMNS`).
+
+    Parameters
+    ----------
+    layout_id : int
+        Position of the layout in the listing order of the run.
+    result : LayoutResult
+        The classified layout, with its rows kept.
+
+    Returns
+    -------
+    pandas.DataFrame
+    """
     import pandas as pd
 
     lay = result.layout
@@ -408,6 +473,21 @@ def _type_sort(k: str):
 
 
 def result_from_record(layout: Layout, rec: dict, ratios) -> LayoutResult:
+    """Rebuild a :class:`LayoutResult` (without rows) from its resumable-output record.
+
+    Parameters
+    ----------
+    layout : Layout
+        The layout the record belongs to.
+    rec : dict
+        The record, as written by :meth:`LayoutResult.to_record`.
+    ratios : sequence of (int, int)
+        ``(R, S)`` ring and sun teeth of each PG, given to the designs.
+
+    Returns
+    -------
+    LayoutResult
+    """
     designs = []
     for d in rec.get("designs", []):
         states = tuple((frozenset(r), tuple(s), t, bool(off)) for r, s, t, off in d["states"])
@@ -516,7 +596,18 @@ def run_enumeration(
 def enumerate_frame(spec: EnumerationSpec | int, executor: Executor | None = None, **kwargs):
     """DataFrame API: one row per unique layout x useful state (see :data:`ROW_COLUMNS`).
 
-    ``spec`` may be a number of PGs; ``kwargs`` then go to :func:`make_spec`.
+    Parameters
+    ----------
+    spec : EnumerationSpec or int
+        The request, or a number of PGs (then ``kwargs`` go to :func:`make_spec`).
+    executor : concurrent.futures.Executor, optional
+        Where chunks of layouts run (None: in this process).
+    **kwargs
+        Options of :func:`make_spec` when ``spec`` is a number of PGs.
+
+    Returns
+    -------
+    pandas.DataFrame
     """
     if not isinstance(spec, EnumerationSpec):
         spec = make_spec(spec, **kwargs)
@@ -544,6 +635,27 @@ def find_designs(
     needing one is missed (none was found in the n <= 2 checks of the tests).
 
     Example: ``find_designs(2, "ev,input-split,fixed-gear", 3)``.
+
+    Parameters
+    ----------
+    spec : EnumerationSpec or int
+        The request, or a number of PGs (then ``kwargs`` go to :func:`make_spec`).
+    requirements : str or iterable
+        Mode types to reach, as read by :func:`parse_requirements`.
+    max_clutches : int
+        At most this many clutches in the gearbox.
+    executor : concurrent.futures.Executor, optional
+        Where chunks of layouts run (None: in this process).
+    limit_per_layout : int
+        At most this many designs per layout.
+    engine_off : bool
+        A clutch state's engine-off operating mode also counts.
+    **kwargs
+        Options of :func:`make_spec` when ``spec`` is a number of PGs.
+
+    Returns
+    -------
+    list of Design
     """
     if not isinstance(spec, EnumerationSpec):
         spec = make_spec(spec, **kwargs)

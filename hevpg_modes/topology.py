@@ -201,7 +201,18 @@ class Topology:
         return tuple(self.clutches)
 
     def node_of(self, component: str) -> str:
-        """Node that carries ``component``."""
+        """Node that carries ``component``.
+
+        Parameters
+        ----------
+        component : str
+            ``"engine"``, ``"mg1"``, ``"mg2"`` or ``"output"``.
+
+        Returns
+        -------
+        str
+            Gear node (``"PG1.C"``) or shaft name.
+        """
         return self.components[component]
 
     def to_dict(self) -> dict:
