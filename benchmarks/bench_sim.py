@@ -2,7 +2,7 @@
 
 Run: ``python benchmarks/bench_sim.py [PRESET ...] [--policy dp|rule] [--no-1ms]``.
 
-For each preset (default: the installed thesis presets) the policy frame is
+For each preset (default: the thesis presets) the policy frame is
 built once (the DP, not timed), then ``simulate`` is timed with the
 time-indexed table at dt = 10 ms (best of 2) and once at dt = 1 ms.  The
 time includes the per-clutch-state matrix set-up and the vectorised
@@ -19,7 +19,7 @@ from hevpg_modes.components.params import load_powertrain
 from hevpg_modes.cycles import load_cycle
 from hevpg_modes.simulation import THESIS_PRESETS, SimConfig, policy_frame, simulate
 from hevpg_modes.simulation.policy import make_policy
-from hevpg_modes.topology import load_topology, preset_names
+from hevpg_modes.topology import load_topology
 
 TARGET_S = 10.0
 
@@ -30,7 +30,7 @@ def main(argv=None) -> int:
     ap.add_argument("--policy", default="dp", choices=("dp", "rule"))
     ap.add_argument("--no-1ms", action="store_true", help="skip the 1 ms run")
     args = ap.parse_args(argv)
-    names = args.presets or [p for p in THESIS_PRESETS if p in preset_names()]
+    names = args.presets or list(THESIS_PRESETS)
     cycle = load_cycle("us06")
     pt = load_powertrain()
     print(f"{'preset':8} {'10 ms [s]':>10} {'steps/s':>9} {'1 ms [s]':>9} {'RMS 10ms':>9} {'RMS 1ms':>8} "

@@ -107,11 +107,7 @@ def rule_policy_frame(topology: Topology, cycle, powertrain=None, settings: Rule
         p_out = Tk * wk
         choice = None
         if (p_out < settings.ev_power_w and vm[k] < settings.ev_speed_m_s) or Tk <= 0:
-            for s, rel in ev_modes:
-                res = _quasi_static(pt, rel, wk, Tk, None, None)
-                if res is not None:
-                    choice = (s, False, res)
-                    break
+            choice = _first_ev(pt, ev_modes, wk, Tk)
         if choice is None:
             p_e = max(p_out, 0.0) + settings.charge_power_w_per_soc * (settings.soc_target - soc)
             p_e = float(np.clip(p_e, 4e3, 0.95 * (eng.max_power_w or 50e3)))
@@ -128,11 +124,7 @@ def rule_policy_frame(topology: Topology, cycle, powertrain=None, settings: Rule
             if best is not None:
                 choice = (split, True, best)
         if choice is None:
-            for s, rel in ev_modes:
-                res = _quasi_static(pt, rel, wk, Tk, None, None)
-                if res is not None:
-                    choice = (s, False, res)
-                    break
+            choice = _first_ev(pt, ev_modes, wk, Tk)
         if choice is None:
             # beyond capability: the EV mode that delivers most, shortfall reported
             best = None
@@ -162,6 +154,15 @@ def rule_policy_frame(topology: Topology, cycle, powertrain=None, settings: Rule
         rows.append(row)
         soc = float(soc + pt.battery.soc_change(soc, p_batt, cycle.dt_s))
     return pd.DataFrame(rows)
+
+
+def _first_ev(pt, ev_modes, w_out, T_out):
+    """``(state, False, operating point)`` of the first EV mode that can deliver ``T_out``, or None."""
+    for s, rel in ev_modes:
+        res = _quasi_static(pt, rel, w_out, T_out, None, None)
+        if res is not None:
+            return (s, False, res)
+    return None
 
 
 def _quasi_static(pt, rel, w_out, T_out, w_e, T_e):
