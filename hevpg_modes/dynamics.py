@@ -53,7 +53,25 @@ def _state_clutches(topology: Topology, clutches: Iterable[str]) -> tuple[str, .
 
 
 def parse_state(topology: Topology, text: str | Sequence[str] | None) -> tuple[str, ...]:
-    """Parse a clutch state written ``"CL1+CL3"`` (or ``""``/``"none"`` for no clutch)."""
+    """Parse a clutch state written ``"CL1+CL3"`` (or ``""``/``"none"`` for no clutch).
+
+    Parameters
+    ----------
+    topology : Topology
+        The planetary-gear train (gears, components, links, clutches).
+    text : str, sequence of str or None
+        ``"CL1+CL3"``, a list of clutch names, or None/``""``/``"none"``/``"-"`` for no clutch.
+
+    Returns
+    -------
+    tuple of str
+        The engaged clutches, sorted.
+
+    Raises
+    ------
+    TopologyError
+        A name is not a clutch of ``topology``.
+    """
     if text is None:
         return ()
     if isinstance(text, str):
@@ -64,7 +82,18 @@ def parse_state(topology: Topology, text: str | Sequence[str] | None) -> tuple[s
 
 
 def ratio_symbols(topology: Topology) -> dict[str, sp.Symbol]:
-    """Symbols ``k_<gear>`` for the ring-to-sun ratios (for symbolic output)."""
+    """Symbols ``k_<gear>`` for the ring-to-sun ratios (for symbolic output).
+
+    Parameters
+    ----------
+    topology : Topology
+        The planetary-gear train (gears, components, links, clutches).
+
+    Returns
+    -------
+    dict of str to sympy.Symbol
+        By gear name.
+    """
     return {g.name: sp.Symbol(f"k_{g.name}", positive=True) for g in topology.gears}
 
 
@@ -78,6 +107,19 @@ def node_inertias(topology: Topology, free_node_inertia=EPSILON, symbolic: bool 
 
     A component's inertia is added on its node; a node with no component gets
     ``free_node_inertia`` (the symbol ε by default).
+
+    Parameters
+    ----------
+    topology : Topology
+        The planetary-gear train (gears, components, links, clutches).
+    free_node_inertia : sympy expression
+        Inertia of a node without a component [kg m^2].
+    symbolic : bool
+        Use the symbols ``I_<component>`` instead of the topology's inertias.
+
+    Returns
+    -------
+    list of sympy expressions
     """
     values = inertia_symbols() if symbolic else dict(topology.inertias_kg_m2)
     inertia = {node: sp.Integer(0) for node in topology.nodes}
@@ -91,6 +133,18 @@ def coefficient_matrix(topology: Topology, symbolic: bool = False) -> sp.Matrix:
 
     Column i has ``-R_i`` on the ring row, ``-S_i`` on the sun row and
     ``R_i + S_i`` on the carrier row, with ``S_i = 1`` and ``R_i = k_i``.
+
+    Parameters
+    ----------
+    topology : Topology
+        The planetary-gear train (gears, components, links, clutches).
+    symbolic : bool
+        Use the symbols ``k_<gear>`` instead of the topology's ratios.
+
+    Returns
+    -------
+    sympy.Matrix
+        ``n_nodes x n_gears``, rows in :attr:`Topology.nodes` order.
     """
     nodes = topology.nodes
     ratios = ratio_symbols(topology) if symbolic else {g.name: g.ring_to_sun for g in topology.gears}
@@ -110,6 +164,19 @@ def free_dynamics(topology: Topology, free_node_inertia=EPSILON, symbolic: bool 
     Rows and columns: the nodes in :attr:`Topology.nodes` order, then one
     internal-force row per gear.  Permanent links are *not* applied here;
     they enter :func:`transition_matrices` like always-engaged clutches.
+
+    Parameters
+    ----------
+    topology : Topology
+        The planetary-gear train (gears, components, links, clutches).
+    free_node_inertia : sympy expression
+        Inertia of a node without a component [kg m^2].
+    symbolic : bool
+        Use symbols ``k_<gear>`` and ``I_<component>`` instead of the topology's numbers.
+
+    Returns
+    -------
+    sympy.Matrix
     """
     J = sp.diag(*node_inertias(topology, free_node_inertia, symbolic))
     D = coefficient_matrix(topology, symbolic)
@@ -147,6 +214,17 @@ def transition_matrices(topology: Topology, clutches: Iterable[str]) -> Transiti
     as the thesis does: for a u-v clutch add row v to row u and remove row v;
     for a brake on u remove row u.  A clutch whose two nodes already turn
     together adds nothing.  The constraint rows (one per gear) are kept.
+
+    Parameters
+    ----------
+    topology : Topology
+        The planetary-gear train (gears, components, links, clutches).
+    clutches : iterable of str
+        Engaged clutch names (the clutch state).
+
+    Returns
+    -------
+    Transition
     """
     state = _state_clutches(topology, clutches)
     nodes = topology.nodes
@@ -342,6 +420,20 @@ def partition(topology: Topology, clutches: Iterable[str]) -> tuple[tuple[tuple[
     A gear with two of its nodes joined turns as one piece, but that follows
     from the Willis equation and is left to the kinematics, so that the
     partition is that of the clutches alone.
+
+    Parameters
+    ----------
+    topology : Topology
+        The planetary-gear train (gears, components, links, clutches).
+    clutches : iterable of str
+        Engaged clutch names (the clutch state).
+
+    Returns
+    -------
+    groups : tuple of tuple of str
+        Node groups turning as one piece, in :attr:`Topology.nodes` order.
+    grounded : frozenset of str
+        Nodes held by a brake.
     """
     state = _state_clutches(topology, clutches)
     parent = {n: n for n in topology.nodes}
@@ -370,7 +462,19 @@ def partition(topology: Topology, clutches: Iterable[str]) -> tuple[tuple[tuple[
 
 
 def kinematics(topology: Topology, clutches: Iterable[str]) -> Kinematics:
-    """Exact kinematics ``N``, ``K`` of a clutch state (null-space route)."""
+    """Exact kinematics ``N``, ``K`` of a clutch state (null-space route).
+
+    Parameters
+    ----------
+    topology : Topology
+        The planetary-gear train (gears, components, links, clutches).
+    clutches : iterable of str
+        Engaged clutch names (the clutch state).
+
+    Returns
+    -------
+    Kinematics
+    """
     groups, grounded = partition(topology, clutches)
     index = {node: i for i, members in enumerate(groups) for node in members}
     constraints = sp.zeros(len(topology.gears), len(groups))
@@ -409,6 +513,18 @@ def a_star_nullspace(kin: Kinematics, free_node_inertia) -> sp.Matrix:
     ``free_node_inertia`` is per *node*: a group holding m nodes without a
     component gets m times it, exactly as ``M J Mᵀ`` sums the node inertias,
     so this equals :attr:`StateDynamics.A_star` for the same value.
+
+    Parameters
+    ----------
+    kin : Kinematics
+        Kinematics of the clutch state (:func:`kinematics`).
+    free_node_inertia : sympy expression
+        Inertia of each node without a component [kg m^2].
+
+    Returns
+    -------
+    sympy.Matrix
+        4 x 4, rows and columns in :data:`COMPONENTS` order.
     """
     if kin.N.shape[1] == 0:
         return sp.zeros(len(COMPONENTS), len(COMPONENTS))
@@ -424,6 +540,16 @@ def a_star_static(kin: Kinematics) -> sp.Matrix:
     ``W`` for a basis of the row space of the component-bearing rows ``K_c``
     of ``N``, the limit is ``K W (Wᵀ Nᵀ J_c N W)⁻¹ Wᵀ Kᵀ`` (``J_c`` the
     component inertias).  Rows/columns of held components are zero.
+
+    Parameters
+    ----------
+    kin : Kinematics
+        Kinematics of the clutch state (:func:`kinematics`).
+
+    Returns
+    -------
+    sympy.Matrix
+        4 x 4, rows and columns in :data:`COMPONENTS` order.
     """
     if kin.N.shape[1] == 0:
         return sp.zeros(len(COMPONENTS), len(COMPONENTS))
