@@ -9,6 +9,7 @@ from pathlib import Path
 
 __all__ = ["data_path", "bundled_vehicle_defaults"]
 
+
 def data_path(*parts: str) -> Path:
     """Return the path of a bundled data file or folder.
 
