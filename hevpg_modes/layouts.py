@@ -77,7 +77,18 @@ DEFAULT_RATIOS = (Fraction(13, 5), Fraction(263, 100), Fraction(27, 10))
 
 
 def default_ratios(n_pgs: int) -> list[tuple[int, int]]:
-    """``(R, S)`` of the default ratios for ``n_pgs`` PGs (2.6, 2.63, 2.7, then 2.8, 2.9...)."""
+    """``(R, S)`` of the default ratios for ``n_pgs`` PGs (2.6, 2.63, 2.7, then 2.8, 2.9...).
+
+    Parameters
+    ----------
+    n_pgs : int
+        Number of planetary gears.
+
+    Returns
+    -------
+    list of (int, int)
+        Ring and sun teeth of each PG.
+    """
     values = list(DEFAULT_RATIOS[:n_pgs]) + [Fraction(27 + p, 10) for p in range(1, n_pgs - 2)]
     return [ratio_pair(v) for v in values]
 
@@ -88,12 +99,32 @@ def default_ratios(n_pgs: int) -> list[tuple[int, int]]:
 
 
 def node_short(i: int) -> str:
-    """Short name of node ``i``: ``S1``, ``R1``, ``C1``, ``S2``... (gear p has nodes 3p..3p+2)."""
+    """Short name of node ``i``: ``S1``, ``R1``, ``C1``, ``S2``... (gear p has nodes 3p..3p+2).
+
+    Parameters
+    ----------
+    i : int
+        Node index: ``3p + r`` is role ``S, R, C`` (r = 0, 1, 2) of gear ``p`` (from 0).
+
+    Returns
+    -------
+    str
+    """
     return f"{ROLES[i % 3]}{i // 3 + 1}"
 
 
 def node_name(i: int) -> str:
-    """Topology node name of node ``i``: ``PG1.S``..."""
+    """Topology node name of node ``i``: ``PG1.S``...
+
+    Parameters
+    ----------
+    i : int
+        Node index: ``3p + r`` is role ``S, R, C`` (r = 0, 1, 2) of gear ``p`` (from 0).
+
+    Returns
+    -------
+    str
+    """
     return f"PG{i // 3 + 1}.{ROLES[i % 3]}"
 
 
@@ -205,6 +236,25 @@ def _ratio_value(pair: tuple[int, int]):
 
 
 def ratio_list(ratios, n: int) -> list[tuple[int, int]]:
+    """Ring-to-sun ratios of ``n`` PGs as ``(R, S)`` teeth pairs.
+
+    Parameters
+    ----------
+    ratios : sequence or None
+        One ratio for every PG or one per PG: numbers, exact strings
+        (``"263/100"``) or ``(R, S)`` pairs [-].  None: :func:`default_ratios`.
+    n : int
+        Number of planetary gears.
+
+    Returns
+    -------
+    list of (int, int)
+
+    Raises
+    ------
+    EnumerationError
+        Neither one nor ``n`` ratios were given.
+    """
     if ratios is None:
         return default_ratios(n)
     out = []
@@ -218,7 +268,19 @@ def ratio_list(ratios, n: int) -> list[tuple[int, int]]:
 
 
 def candidate_name(candidate: tuple[int, int], n_pgs: int) -> str:
-    """``S1-R2`` for a node-node clutch, ``C1-gnd`` for a brake."""
+    """``S1-R2`` for a node-node clutch, ``C1-gnd`` for a brake.
+
+    Parameters
+    ----------
+    candidate : (int, int)
+        The two nodes the clutch joins (ground = ``3 n_pgs``).
+    n_pgs : int
+        Number of planetary gears.
+
+    Returns
+    -------
+    str
+    """
     a, b = candidate
     return f"{node_short(a)}-gnd" if b == 3 * n_pgs else f"{node_short(a)}-{node_short(b)}"
 
@@ -234,6 +296,20 @@ def join(labels: Sequence[int], a: int, b: int, n_pgs: int) -> tuple[int, ...]:
     nodes in one block gets its third node in that block too (a gear with two
     nodes joined turns as one piece; two nodes held hold the third), repeated
     until nothing changes.
+
+    Parameters
+    ----------
+    labels : sequence of int
+        The closed partition before the join.
+    a, b : int
+        The elements joined (a node, or ``3 n`` for ground: a brake).
+    n_pgs : int
+        Number of planetary gears.
+
+    Returns
+    -------
+    tuple of int
+        The closed partition after the join.
     """
     la, lb = labels[a], labels[b]
     if la == lb:
@@ -254,7 +330,19 @@ def join(labels: Sequence[int], a: int, b: int, n_pgs: int) -> tuple[int, ...]:
 
 
 def partition_text(labels: Sequence[int], n_pgs: int) -> str:
-    """Readable partition: ``{S1,R2} {C1,gnd}`` (singleton nodes omitted)."""
+    """Readable partition: ``{S1,R2} {C1,gnd}`` (singleton nodes omitted).
+
+    Parameters
+    ----------
+    labels : sequence of int
+        Closed partition (see :func:`join`).
+    n_pgs : int
+        Number of planetary gears.
+
+    Returns
+    -------
+    str
+    """
     blocks: dict[int, list[str]] = {}
     for i, lab in enumerate(labels):
         blocks.setdefault(lab, []).append("gnd" if i == 3 * n_pgs else node_short(i))
@@ -277,6 +365,17 @@ def valid_link_sets(n_pgs: int, n_links: int) -> list[tuple[tuple[int, int], ...
 
     A valid set is a forest (no link implied by the others) in which no shaft
     holds two nodes of one PG (that PG would be locked permanently).
+
+    Parameters
+    ----------
+    n_pgs : int
+        Number of planetary gears.
+    n_links : int
+        Number of permanent links.
+
+    Returns
+    -------
+    list of tuple of (int, int)
     """
     if n_links == 0:
         return [()]
@@ -298,6 +397,20 @@ def labelled_layouts(n_pgs: int, share: str = "none", links: int = 0) -> list[La
     With no links: ``P(3n, 4)`` for ``share="none"`` (360, 3024 for n = 2, 3),
     ``P(3n, 3)`` with MG2 on the output (6 for n = 1), twice that for
     ``share="either"`` (12 for n = 1).
+
+    Parameters
+    ----------
+    n_pgs : int
+        Number of planetary gears.
+    share : str
+        ``"none"`` (four distinct nodes), ``"mg2"`` (MG2 on the output node) or
+        ``"either"`` (MG1 or MG2 on the output node).
+    links : int
+        Exactly this many permanent links between PGs.
+
+    Returns
+    -------
+    list of Layout
     """
     check_layout_options(n_pgs, share, links)
     out = []
@@ -316,6 +429,23 @@ def labelled_layouts(n_pgs: int, share: str = "none", links: int = 0) -> list[La
 
 
 def check_layout_options(n_pgs: int, share: str, links: int) -> None:
+    """Reject layout options that give no layout.
+
+    Parameters
+    ----------
+    n_pgs : int
+        Number of planetary gears.
+    share : str
+        ``"none"`` (four distinct nodes), ``"mg2"`` (MG2 on the output node) or
+        ``"either"`` (MG1 or MG2 on the output node).
+    links : int
+        Exactly this many permanent links between PGs.
+
+    Raises
+    ------
+    EnumerationError
+        An option is out of range, or the four components do not fit on the shafts.
+    """
     if not isinstance(n_pgs, int) or n_pgs < 1:
         raise EnumerationError(f"--pgs must be a positive integer, got {n_pgs!r}")
     if share not in SHARE_OPTIONS:
@@ -359,6 +489,15 @@ def canonical_layout(layout: Layout) -> Layout:
     Node roles are kept, so the only symmetries are the ``n!`` permutations
     of the PGs; the smallest ``(output, engine, mg1, mg2, links)`` tuple over
     them is a canonical form (it puts the output on PG1).
+
+    Parameters
+    ----------
+    layout : Layout
+        Component nodes and permanent links of the gearbox.
+
+    Returns
+    -------
+    Layout
     """
     images = [_relabel(layout, p) for p in permutations(range(layout.n_pgs))]
     return min(images, key=_encoding)
@@ -369,12 +508,37 @@ def unique_layouts(n_pgs: int, share: str = "none", links: int = 0) -> list[Layo
 
     Sorted by link set, then by the nodes of (output, engine, mg1, mg2): the
     order of ``layout_id`` in every result.
+
+    Parameters
+    ----------
+    n_pgs : int
+        Number of planetary gears.
+    share : str
+        ``"none"`` (four distinct nodes), ``"mg2"`` (MG2 on the output node) or
+        ``"either"`` (MG1 or MG2 on the output node).
+    links : int
+        Exactly this many permanent links between PGs.
+
+    Returns
+    -------
+    list of Layout
     """
     reps = {canonical_layout(l) for l in labelled_layouts(n_pgs, share, links)}
     return sorted(reps, key=listing_order)
 
 
 def listing_order(layout: Layout) -> tuple:
+    """Sort key of the layout listing: link set, then component nodes.
+
+    Parameters
+    ----------
+    layout : Layout
+        Component nodes and permanent links of the gearbox.
+
+    Returns
+    -------
+    tuple
+    """
     # grouped by link set, then by output node: layouts in a row share a state table
     return (layout.links, layout.components)
 
@@ -388,6 +552,15 @@ def layout_graph(layout: Layout):
     ``link`` (permanent links), ``comp`` (component to node).  An isomorphism
     keeping labels and kinds maps gear triangles to gear triangles with roles
     kept, i.e. it is a PG relabelling, and conversely.
+
+    Parameters
+    ----------
+    layout : Layout
+        Component nodes and permanent links of the gearbox.
+
+    Returns
+    -------
+    networkx.Graph
     """
     import networkx as nx
 
@@ -409,7 +582,18 @@ def layout_graph(layout: Layout):
 
 
 def layout_classes_networkx(layouts: Sequence[Layout]) -> list[list[Layout]]:
-    """Classes of isomorphic layouts by networkx (WL hash buckets, then VF2)."""
+    """Classes of isomorphic layouts by networkx (WL hash buckets, then VF2).
+
+    Parameters
+    ----------
+    layouts : sequence of Layout
+        The layouts to group.
+
+    Returns
+    -------
+    list of list of Layout
+        One list per class of layouts equal up to PG relabelling.
+    """
     import networkx as nx
     from networkx.algorithms.isomorphism import categorical_edge_match, categorical_node_match
 
@@ -441,6 +625,16 @@ def clutch_candidates(layout: Layout) -> tuple[tuple[int, int], ...]:
     that of a candidate kept before it (the in-gear lock-ups are tried first,
     sun-ring before sun-carrier and ring-carrier, so each PG keeps ``S-R``),
     or when it is the brake on the output's shaft (the vehicle is then locked).
+
+    Parameters
+    ----------
+    layout : Layout
+        Component nodes and permanent links of the gearbox.
+
+    Returns
+    -------
+    tuple of (int, int)
+        Node pairs joined by each clutch candidate.
     """
     n = layout.n_pgs
     ground = 3 * n
@@ -462,7 +656,18 @@ def clutch_candidates(layout: Layout) -> tuple[tuple[int, int], ...]:
 
 
 def candidate_count_formula(n_pgs: int) -> int:
-    """Thesis eq. 3.10: ``C(3n, 2) + 3n - 2n - 1`` (3, 16, 38 for n = 1, 2, 3)."""
+    """Thesis eq. 3.10: ``C(3n, 2) + 3n - 2n - 1`` (3, 16, 38 for n = 1, 2, 3).
+
+    Parameters
+    ----------
+    n_pgs : int
+        Number of planetary gears.
+
+    Returns
+    -------
+    int
+        Number of clutch candidates of a layout without links.
+    """
     return comb(3 * n_pgs, 2) + 3 * n_pgs - 2 * n_pgs - 1
 
 
@@ -480,6 +685,21 @@ def reachable_states(
     smallest set of a partition leaves the first smallest set of its
     sub-partition (a smaller or earlier set there, plus the removed clutch,
     would give the partition with a smaller or earlier set).
+
+    Parameters
+    ----------
+    base : tuple of int
+        Closed partition of the permanent links (:meth:`Layout.base_labels`).
+    candidates : sequence of (int, int)
+        Clutch candidates (:func:`clutch_candidates`).
+    n_pgs : int
+        Number of planetary gears.
+    max_clutches : int, optional
+        Stop after states of this many clutches (None: every state).
+
+    Returns
+    -------
+    list of (tuple of int, tuple of int)
     """
     seen: dict[tuple[int, ...], tuple[int, ...]] = {base: ()}
     level = [base]
