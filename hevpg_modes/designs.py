@@ -26,6 +26,22 @@ def parse_requirements(text: str | Iterable) -> tuple[frozenset[int], ...]:
 
     Aliases: see :data:`REQUIREMENT_ALIASES` (``ev`` = {1EV, 2EV, EV 2 DoF},
     ``fixed-gear`` = {2, 9, 14}: dof 1 with the engine coupled).
+
+    Parameters
+    ----------
+    text : str or iterable
+        Comma-separated requirements, or one item per requirement (a mode type
+        id, name, short label, alias, or a set of type ids).
+
+    Returns
+    -------
+    tuple of frozenset of int
+        Per requirement, the acceptable mode type ids.
+
+    Raises
+    ------
+    EnumerationError
+        An unknown mode type, or no requirement at all.
     """
     items = [t.strip() for t in text.split(",")] if isinstance(text, str) else list(text)
     names = {v.lower(): k for k, v in MODE_TYPE_NAMES.items()}
@@ -61,14 +77,25 @@ def parse_requirements(text: str | Iterable) -> tuple[frozenset[int], ...]:
 
 @dataclass(frozen=True)
 class DesignRequest:
-    """Layouts that reach every requirement with at most ``max_clutches`` clutches in total."""
+    """Layouts that reach every requirement with at most ``max_clutches`` clutches in total.
+
+    Attributes
+    ----------
+    requirements : tuple of frozenset of int
+        Per requirement, the acceptable mode type ids (:func:`parse_requirements`).
+    max_clutches : int
+        At most this many clutches in the gearbox.
+    limit_per_layout : int
+        At most this many designs kept per layout.
+    engine_off : bool
+        Also count the engine-off operating mode of a state (docs/modes.md:
+        zero engine torque, engine held at rest where the kinematics allow),
+        e.g. the Prius's no-clutch state gives 1EV with the engine off.
+    """
 
     requirements: tuple[frozenset[int], ...]
     max_clutches: int = 3
     limit_per_layout: int = 5
-    #: Also count the engine-off operating mode of a state (docs/modes.md:
-    #: zero engine torque, engine held at rest where the kinematics allow),
-    #: e.g. the Prius's no-clutch state gives 1EV with the engine off.
     engine_off: bool = False
 
 
@@ -94,6 +121,17 @@ class Design:
     ratios: tuple[tuple[int, int], ...]
 
     def to_topology(self, name: str | None = None) -> Topology:
+        """The :class:`Topology` of this design: its layout with its clutches.
+
+        Parameters
+        ----------
+        name : str, optional
+            Topology name (default :attr:`Layout.name`).
+
+        Returns
+        -------
+        Topology
+        """
         return self.layout.to_topology(self.clutches, self.ratios, name=name)
 
     def summary(self) -> str:
@@ -108,8 +146,24 @@ class Design:
 def designs_for_layout(layout, candidates, records, request: DesignRequest, ratios) -> list[Design]:
     """Smallest clutch sets realising every requirement.
 
-    ``records``: ``(type, clutch indices, engine_off)`` of the useful and
-    redundant states (and, if asked, their engine-off operating modes).
+    Parameters
+    ----------
+    layout : Layout
+        The layout searched.
+    candidates : sequence of (int, int)
+        Its clutch candidates; ``records`` index into them.
+    records : list of (int, tuple of int, bool)
+        ``(mode type, clutch indices, engine_off)`` of the useful and redundant
+        states (and, if asked, their engine-off operating modes).
+    request : DesignRequest
+        The requirements and limits.
+    ratios : sequence of (int, int)
+        ``(R, S)`` ring and sun teeth of each PG.
+
+    Returns
+    -------
+    list of Design
+        The designs with the fewest clutches, at most ``request.limit_per_layout``.
     """
     k = request.max_clutches
     options = []
@@ -149,6 +203,19 @@ def designs_for_layout(layout, candidates, records, request: DesignRequest, rati
 
 
 def add_design_records(records: list, kc: KeyClass, cl: tuple, design: DesignRequest) -> None:
+    """Append the mode types a clutch state reaches to ``records`` (for :func:`designs_for_layout`).
+
+    Parameters
+    ----------
+    records : list
+        ``(mode type, clutch indices, engine_off)`` entries, extended in place.
+    kc : KeyClass
+        Classification of the clutch state.
+    cl : tuple of int
+        Its clutch set (indices into the layout's candidates).
+    design : DesignRequest
+        Whether engine-off operating modes count.
+    """
     if kc.mode_type is not None:
         records.append((kc.mode_type, cl, False))
     if design.engine_off and kc.engine_off_type is not None:
