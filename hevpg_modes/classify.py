@@ -73,8 +73,14 @@ class ControlRelations:
         Components whose torques are the free torque controls.
     active : tuple of bool
         Per component: carries torque in this mode.
+    locked : tuple of bool
+        Per component: held at zero speed by the clutch state.
     speed_matrix_exact, torque_matrix_exact : sympy.Matrix
         The same maps, exact, for checks.
+    speed_matrix : numpy.ndarray
+        4 x (1 + free speeds): component speeds [rad/s] from ``u``.
+    torque_matrix : numpy.ndarray
+        4 x (1 + free torques): component torques [N m] from ``v``.
     """
 
     free_speeds: tuple[str, ...]
@@ -200,6 +206,10 @@ class StateClass:
     mode_type : int or None
         Mode type id (1-14) of a useful state; None if unclassified or not useful.
     mode_name : str or None
+    K : sympy.Matrix
+        Component speed rows, one column per free speed direction ``ξ`` (speeds = ``K ξ``).
+    A_star : sympy.Matrix
+        Static limit of ``A*``: component torques to component accelerations.
     controls : ControlRelations or None
         Control freedom of the state with every active component in use.
     engine_off_controls : ControlRelations or None
@@ -309,7 +319,15 @@ def classify_state(topology: Topology, clutches: Iterable[str] = ()) -> StateCla
 
 @dataclass(frozen=True)
 class TopologyClasses:
-    """Classification of every clutch state of a topology."""
+    """Classification of every clutch state of a topology.
+
+    Attributes
+    ----------
+    topology : Topology
+        The planetary-gear train classified.
+    states : tuple of StateClass
+        One per subset of its clutches, in :func:`all_states` order.
+    """
 
     topology: Topology
     states: tuple[StateClass, ...]
@@ -319,7 +337,22 @@ class TopologyClasses:
         return [s for s in self.states if s.status == USEFUL]
 
     def state(self, clutches: Iterable[str]) -> StateClass:
-        """The classification of the state with exactly these clutches."""
+        """The classification of the state with exactly these clutches.
+
+        Parameters
+        ----------
+        clutches : iterable of str
+            Engaged clutch names (any order).
+
+        Returns
+        -------
+        StateClass
+
+        Raises
+        ------
+        KeyError
+            No state of the topology has exactly these clutches.
+        """
         key = tuple(sorted(set(clutches)))
         for s in self.states:
             if s.clutches == key:
@@ -356,7 +389,18 @@ class TopologyClasses:
 
 
 def all_states(topology: Topology) -> list[tuple[str, ...]]:
-    """Every subset of the declared clutches, by size then name."""
+    """Every subset of the declared clutches, by size then name.
+
+    Parameters
+    ----------
+    topology : Topology
+        The planetary-gear train.
+
+    Returns
+    -------
+    list of tuple of str
+        The clutch states, each its engaged clutches.
+    """
     names = topology.clutch_names
     return [tuple(c) for n in range(len(names) + 1) for c in combinations(names, n)]
 
@@ -370,6 +414,15 @@ def classify_topology(topology: Topology) -> TopologyClasses:
     same size with the same kinematics, the first by name is kept (a
     departure from the literal rule of docs/modes.md, documented in
     docs/modes.md).
+
+    Parameters
+    ----------
+    topology : Topology
+        The planetary-gear train.
+
+    Returns
+    -------
+    TopologyClasses
     """
     raw = [classify_state(topology, s) for s in all_states(topology)]
     kept: dict[tuple, StateClass] = {}
