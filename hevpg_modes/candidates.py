@@ -168,7 +168,18 @@ class CandidateSet:
         return int(sum(m.count.sum() for m in self.modes))
 
     def step_table(self, k: int):
-        """All candidates of step ``k`` as a DataFrame (one row per candidate)."""
+        """All candidates of step ``k`` as a DataFrame (one row per candidate).
+
+        Parameters
+        ----------
+        k : int
+            Step index of the drive cycle.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Columns :data:`CANDIDATE_FIELDS` plus ``clutch_state``, ``engine_on``, ``mode_type``.
+        """
         import pandas as pd
 
         frames = []

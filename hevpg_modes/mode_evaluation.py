@@ -190,12 +190,17 @@ def output_torque_range(mode: OperatingMode, powertrain, speeds: np.ndarray):
 
     Parameters
     ----------
+    mode : OperatingMode
+        The clutch state and engine on/off, with its control relations.
+    powertrain : Powertrain
+        Engine and MG torque and power limits.
     speeds : array (4, ...)
+        Component speeds [rad/s], rows in :data:`COMPONENTS` order.
 
     Returns
     -------
     t_min, t_max : arrays (...)
-        NaN where no torque at all is feasible.
+        Output torque bounds [N m]; NaN where no torque at all is feasible.
     """
     R = mode.relations.torque_matrix
     rows, lo, hi = _torque_bounds(mode, powertrain, speeds)

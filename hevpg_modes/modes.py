@@ -145,7 +145,17 @@ class ModeFeatures:
     fixed_pairs: frozenset
 
     def fixed(self, x: str, y: str) -> bool:
-        """``r_xy = 1`` for components ``x`` and ``y``."""
+        """``r_xy = 1`` for components ``x`` and ``y``: their speeds are in a fixed ratio.
+
+        Parameters
+        ----------
+        x, y : str
+            Component names (``"output"``, ``"engine"``, ``"mg1"``, ``"mg2"``).
+
+        Returns
+        -------
+        bool
+        """
         return frozenset((x, y)) in self.fixed_pairs
 
 
