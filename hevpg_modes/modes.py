@@ -145,7 +145,7 @@ class ModeFeatures:
     fixed_pairs: frozenset
 
     def fixed(self, x: str, y: str) -> bool:
-        """``r_xy = 1`` for components ``x`` and ``y``: their speeds are in a fixed ratio.
+        """``r_xy = 1`` for components ``x`` and ``y`` (speeds in fixed ratio, or one held).
 
         Parameters
         ----------
