@@ -36,6 +36,18 @@ class ResultWriter:
     that order, so a restart with the same request skips the layouts listed
     there.  :meth:`finish` concatenates the parts into ``<out>`` in layout order
     and removes the folder.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The output file, ending in ``.csv`` or ``.parquet``.
+    spec : EnumerationSpec
+        The request; partial results of another request are refused.
+
+    Raises
+    ------
+    EnumerationError
+        Unknown suffix, no parquet engine, or ``<out>.partial`` holds another request.
     """
 
     def __init__(self, path: str | Path, spec: EnumerationSpec):
@@ -80,7 +92,13 @@ class ResultWriter:
         self._next = 1 + max((int(r["part"][5:10]) for r in self.done.values()), default=-1)
 
     def write(self, items: Sequence[tuple[int, LayoutResult]]) -> None:
-        """Write the rows of finished layouts ``(layout_id, result)``, then record them as done."""
+        """Write the rows of finished layouts, then record them as done.
+
+        Parameters
+        ----------
+        items : sequence of (int, LayoutResult)
+            ``(layout_id, result)`` of each layout of a finished chunk, rows kept.
+        """
         import pandas as pd
 
         frames = [rows_frame(i, r) for i, r in items]
@@ -124,7 +142,20 @@ class ResultWriter:
 
 
 def save_designs(designs: Sequence[Design], folder: str | Path) -> list[Path]:
-    """Write each design as a topology YAML file (for ``hevpg modes`` and the DP)."""
+    """Write each design as a topology YAML file (for ``hevpg modes`` and the DP).
+
+    Parameters
+    ----------
+    designs : sequence of Design
+        The designs to write; the file name is the layout name plus the clutches.
+    folder : str or pathlib.Path
+        Folder of the files (created if missing).
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written, in the order of ``designs``.
+    """
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     paths = []
