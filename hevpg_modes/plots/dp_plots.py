@@ -21,6 +21,7 @@ from ._files import save_figure
 
 __all__ = ["plot_timeline", "plot_engine_points", "plot_fuel_bars", "plot_dp_result"]
 
+
 def _mode_codes(frame) -> np.ndarray:
     codes = frame["mode_type"].astype("Float64").fillna(0).to_numpy(dtype=float).astype(int)
     return np.where(frame["feasible"].to_numpy(dtype=bool), codes, 0)
@@ -100,6 +101,15 @@ def plot_engine_points(frames: dict, engine, path, title: str | None = None, n_s
     engine : Engine
         For the map and the full-load curve.
     path : path-like
+        Output PNG.
+    title : str, optional
+        Figure title (default: "engine operating points chosen by the DP").
+    n_speed, n_torque : int
+        Points of the efficiency-map grid along speed and torque.
+
+    Returns
+    -------
+    pathlib.Path
     """
     speed = np.linspace(engine.min_speed_on_rad_s, engine.max_speed_rad_s, n_speed)
     full_load = engine.max_torque_nm(speed)
@@ -130,7 +140,21 @@ def plot_engine_points(frames: dict, engine, path, title: str | None = None, n_s
 
 
 def plot_fuel_bars(result, path, title: str | None = None) -> Path:
-    """Bar chart of total fuel by topology: DP (sustain), DP (thesis accounting), thesis Table 3.3."""
+    """Bar chart of total fuel by topology: DP (sustain), DP (thesis accounting), thesis Table 3.3.
+
+    Parameters
+    ----------
+    result : CompareResult
+        The DP runs of several topologies on one cycle.
+    path : path-like
+        Output PNG.
+    title : str, optional
+        Figure title (default: names the cycle).
+
+    Returns
+    -------
+    pathlib.Path
+    """
     frame = result.to_frame()
     names = frame["topology"].tolist()
     x = np.arange(len(names))
@@ -161,7 +185,21 @@ def plot_fuel_bars(result, path, title: str | None = None) -> Path:
 
 
 def plot_dp_result(result, folder, powertrain) -> list[Path]:
-    """The plots of one DP run (timeline, engine points) into ``folder``."""
+    """The plots of one DP run (timeline, engine points) into ``folder``.
+
+    Parameters
+    ----------
+    result : DPResult
+        The DP run (its frame and totals).
+    folder : path-like
+        Output folder; file names carry topology, cycle and final-SoC mode.
+    powertrain : Powertrain
+        Its engine gives the efficiency map.
+
+    Returns
+    -------
+    list of pathlib.Path
+    """
     folder = Path(folder)
     name = result.totals["topology"]
     cycle = result.totals["cycle"]
