@@ -64,7 +64,23 @@ __all__ = [
 
 
 def ratio_pair(ratio) -> tuple[int, int]:
-    """``(R, S)`` integers of a ring-to-sun ratio ``k = R/S`` in lowest terms."""
+    """``(R, S)`` integers of a ring-to-sun ratio ``k = R/S`` in lowest terms.
+
+    Parameters
+    ----------
+    ratio : int, float, str or fractions.Fraction
+        Ring-to-sun ratio [-], > 1; a float is read by its shortest decimal (2.63 = 263/100).
+
+    Returns
+    -------
+    (int, int)
+        Ring teeth ``R`` and sun teeth ``S``.
+
+    Raises
+    ------
+    ValueError
+        The ratio is not > 1.
+    """
     q = Fraction(str(ratio)) if isinstance(ratio, float) else Fraction(ratio)
     if q <= 1:
         raise ValueError(f"ring_to_sun must be > 1, got {ratio!r}")
