@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import os
 import time
+import warnings
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 
@@ -28,7 +29,7 @@ from .components.params import load_powertrain
 from .constants import THESIS_PRESETS
 from .cycles import DriveCycle, load_cycle
 from .dp import run_dp
-from .errors import InfeasibleCycleError
+from .errors import DPOptionError, HevpgWarning, InfeasibleCycleError
 from .thesis_tables import thesis_table_3_3
 from .topology import Topology, load_topology, preset_names
 
@@ -50,7 +51,9 @@ def _one(args) -> dict:
         # thesis needs both Pareto staircases; sustain and free share one set.
         reuse = candidates if mode != "thesis" else None
         try:
-            result = run_dp(topology, cyc, powertrain, soc_final=mode, grid=grid, candidates=reuse, **options)
+            # soc_target bounds the charge-sustaining run only; the accounting run has no target.
+            mode_options = options if mode == "sustain" else {k: v for k, v in options.items() if k != "soc_target"}
+            result = run_dp(topology, cyc, powertrain, soc_final=mode, grid=grid, candidates=reuse, **mode_options)
         except InfeasibleCycleError as exc:
             # Reported in the table; the other topologies still run.
             out["errors"] = {**out.get("errors", {}), mode: str(exc)}
@@ -146,6 +149,20 @@ def _saving(first: float, value: float) -> float:
     return float((first - value) / first * 100.0) if first and np.isfinite(first) else float("nan")
 
 
+def _unique(topologies: list) -> list:
+    """The topologies without repeats (same preset name, file or data), first occurrence kept, with a warning."""
+    seen, kept = set(), []
+    for t in topologies:
+        key = repr(t.to_dict()) if isinstance(t, Topology) else repr(t)
+        if key in seen:
+            warnings.warn(f"topology {getattr(t, 'name', t)!r} is listed twice; compared once", HevpgWarning,
+                          stacklevel=3)
+            continue
+        seen.add(key)
+        kept.append(t)
+    return kept
+
+
 def compare_topologies(
     topologies=None,
     cycle="us06",
@@ -199,13 +216,15 @@ def compare_topologies(
     if topologies is None or len(topologies) == 0:
         available = set(preset_names())
         topologies = [p for p in THESIS_PRESETS if p in available]
-    topologies = list(topologies)
+    topologies = _unique(list(topologies))
     cycle_name = cycle.name if isinstance(cycle, DriveCycle) else load_cycle(cycle).name
     modes = [primary] + (["free"] if accounting and primary != "free" else [])
     # Topology objects hold mapping proxies (not picklable): send their plain data.
     specs = [t.to_dict() if isinstance(t, Topology) else t for t in topologies]
     jobs = [(t, cycle, None if vehicle is None else str(vehicle), grid, repeat, modes, keep_frames, dp_options)
             for t in specs]
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise DPOptionError(f"workers must be a positive integer, got {workers!r}")
     if workers is None:
         workers = min(2, os.cpu_count() or 1, len(jobs))
     if workers > 1 and len(jobs) > 1:

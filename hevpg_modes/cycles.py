@@ -24,6 +24,7 @@ header ``time_s,speed_kmh``; see ``data/cycles/README.md`` for their sources.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -32,7 +33,7 @@ import pandas as pd
 
 from .constants import KMH
 from .data_files import data_path
-from .errors import CycleError
+from .errors import CycleError, HevpgWarning
 
 __all__ = ["DriveCycle", "load_cycle", "list_cycles", "SPEED_UNITS"]
 
@@ -124,13 +125,20 @@ class DriveCycle:
     def __post_init__(self):
         time_s = _readonly(np.atleast_1d(self.time_s))
         speed = _readonly(np.atleast_1d(self.speed_m_s))
-        grade = np.broadcast_to(np.asarray(self.grade_rad, dtype=float), speed.shape)
-        grade = _readonly(grade)
         if time_s.ndim != 1 or speed.shape != time_s.shape:
             raise CycleError(
                 f"cycle {self.name!r}: time_s and speed_m_s must be 1-D arrays of the same "
                 f"length (got shapes {time_s.shape} and {speed.shape})"
             )
+        try:
+            grade = np.broadcast_to(np.asarray(self.grade_rad, dtype=float), speed.shape)
+        except (ValueError, TypeError):
+            shape = np.shape(self.grade_rad)
+            raise CycleError(
+                f"cycle {self.name!r}: grade_rad must be one number or one value per sample "
+                f"({speed.size}), got shape {shape}"
+            ) from None
+        grade = _readonly(grade)
         _validate_samples(self.name, time_s, speed, grade)
         object.__setattr__(self, "time_s", time_s)
         object.__setattr__(self, "speed_m_s", speed)
@@ -318,6 +326,47 @@ def _validate_samples(name: str, time_s: np.ndarray, speed: np.ndarray, grade: n
             )
 
 
+#: Above this speed [km/h] a trace is implausible for a road vehicle.
+_MAX_PLAUSIBLE_KMH = 300.0
+#: A trace of at least this duration [s] peaking below this speed [km/h] is suspiciously slow.
+_SLOW_TRACE_S, _SLOW_PEAK_KMH = 300.0, 40.0
+#: Grades steeper than this [rad] (about 20 degrees, 36 %) are implausible for a road.
+_MAX_PLAUSIBLE_GRADE_RAD = 0.35
+
+
+def _plausibility_warnings(name: str, path, unit: str, time_s: np.ndarray, speed_m_s: np.ndarray,
+                           grade: np.ndarray) -> None:
+    """Warn (:class:`HevpgWarning`) when the values look like another unit than the one stated."""
+    peak_kmh = float(np.max(speed_m_s)) * KMH
+    factor = SPEED_UNITS[unit]
+    if peak_kmh > _MAX_PLAUSIBLE_KMH:
+        raw = peak_kmh / KMH / factor
+        # Which unit would make the peak a road speed: the value read as km/h, then as mph.
+        likely = "km/h" if raw <= _MAX_PLAUSIBLE_KMH and unit != "km/h" else "a smaller unit"
+        warnings.warn(
+            f"cycle {name!r} ({path}): peak speed {peak_kmh:.0f} km/h is implausible for a road vehicle; "
+            f"the speed column is read as {unit}: is it in {likely}?",
+            HevpgWarning,
+            stacklevel=3,
+        )
+    elif SPEED_UNITS[unit] == SPEED_UNITS["km/h"] and 0 < peak_kmh < _SLOW_PEAK_KMH \
+            and time_s[-1] - time_s[0] >= _SLOW_TRACE_S:
+        warnings.warn(
+            f"cycle {name!r} ({path}): peak speed only {peak_kmh:.1f} km/h over {time_s[-1] - time_s[0]:.0f} s; "
+            f"if the column holds m/s the peak is {peak_kmh * KMH:.0f} km/h: name it speed_m_s or pass unit='m/s'",
+            HevpgWarning,
+            stacklevel=3,
+        )
+    steepest = float(np.max(np.abs(grade))) if grade.size else 0.0
+    if steepest > _MAX_PLAUSIBLE_GRADE_RAD:
+        warnings.warn(
+            f"cycle {name!r} ({path}): grade up to {steepest:.3g} rad ({np.degrees(steepest):.0f} degrees) is "
+            "implausible for a road; grade_rad is in radians (is the column in degrees or percent?)",
+            HevpgWarning,
+            stacklevel=3,
+        )
+
+
 def _normalise_unit(unit: str) -> str:
     key = str(unit).strip().lower().replace(" ", "")
     if key not in SPEED_UNITS:
@@ -422,6 +471,7 @@ def load_cycle(name_or_path, unit: str | None = None, resample: bool = False) ->
         )
     else:
         factor = SPEED_UNITS[header_unit]
+    stated_unit = _normalise_unit(unit) if unit is not None else header_unit
 
     # Non-numeric cells become NaN and are then reported with their row.
     time_s = pd.to_numeric(frame[time_col], errors="coerce").to_numpy(dtype=float)
@@ -433,6 +483,7 @@ def load_cycle(name_or_path, unit: str | None = None, resample: bool = False) ->
         else np.zeros_like(speed)
     )
     _validate_samples(name, time_s, speed, grade, check_uniform=not resample)
+    _plausibility_warnings(name, path, stated_unit, time_s, speed, grade)
     if resample:
         whole_seconds = np.floor(time_s[-1] - time_s[0] + 1e-9)
         new_time = time_s[0] + np.arange(whole_seconds + 1.0)

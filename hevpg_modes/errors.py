@@ -43,3 +43,23 @@ class PolicyError(HevpgError, ValueError):
 
 class SimulationError(HevpgError, RuntimeError):
     """The forward simulation cannot run (bad settings, diverging state)."""
+
+
+class OptionError(HevpgError, ValueError):
+    """Command-line options that contradict each other or would do nothing in the given combination."""
+
+
+class InputFileError(HevpgError, OSError):
+    """An input file cannot be used: missing, a directory, unreadable or not UTF-8 text."""
+
+
+class OutputPathError(HevpgError, OSError):
+    """An ``--out`` location cannot be written: missing or read-only parent, a file or folder in the way."""
+
+
+class OutputLockedError(HevpgError, RuntimeError):
+    """Another run is writing the same ``--out`` (its lock file is present)."""
+
+
+class HevpgWarning(UserWarning):
+    """A harmless but suspicious input (an option without effect, an implausible speed unit)."""

@@ -4,17 +4,20 @@ Each sub-command lives in its own module of this package and exposes
 ``register(subparsers)``, which adds its parser and sets ``func`` (a callable
 taking the parsed namespace and returning an exit code).  Tables go to
 stdout, ``--json`` prints only JSON on stdout, progress and logs go to stderr.
-Errors raised on purpose (:class:`hevpg_modes.errors.HevpgError`) become one
-line on stderr and exit code 2, never a traceback.
+Errors raised on purpose (:class:`hevpg_modes.errors.HevpgError`) and
+operating-system errors become one line on stderr and exit code 2, never a
+traceback (docs/errors.md).
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
+import warnings
 
-from ..errors import HevpgError
+from ..errors import HevpgError, HevpgWarning
 
 __all__ = ["main", "build_parser", "SUBCOMMAND_MODULES"]
 
@@ -40,6 +43,30 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _show_warning(command: str):
+    """A ``warnings.showwarning`` that prints HevpgWarnings as one ``hevpg CMD: warning:`` line."""
+    default = warnings.showwarning
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if issubclass(category, HevpgWarning):
+            print(f"hevpg {command}: warning: {message}", file=sys.stderr, flush=True)
+        else:
+            default(message, category, filename, lineno, file, line)
+
+    return show
+
+
+def _error_text(exc: BaseException) -> str:
+    """One line for a user-caused error: the class of a HevpgError, the file of an OSError."""
+    if isinstance(exc, HevpgError):
+        return f"{type(exc).__name__}: {exc}"
+    if isinstance(exc, UnicodeDecodeError):
+        return f"a file is not UTF-8 text ({exc.reason} at byte {exc.start}); save it as UTF-8"
+    if isinstance(exc, OSError) and exc.filename is not None:
+        return f"{exc.strerror or type(exc).__name__}: {exc.filename!s}"
+    return str(exc) or type(exc).__name__
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``hevpg`` console script.
 
@@ -51,28 +78,37 @@ def main(argv: list[str] | None = None) -> int:
     Returns
     -------
     int
-        Exit code: 0 on success, 2 for a usage error or a :class:`~hevpg_modes.errors.HevpgError`.
+        Exit code: 0 on success; 2 for a usage error, a
+        :class:`~hevpg_modes.errors.HevpgError` or an operating-system error
+        (missing file, permission, not UTF-8); 130 when interrupted.  Any
+        other exception is a bug and keeps its traceback.
     """
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help(sys.stderr)
         return 2
-    try:
-        return int(args.func(args) or 0)
-    except HevpgError as exc:
-        print(f"hevpg {args.command}: error: {type(exc).__name__}: {exc}", file=sys.stderr)
-        return 2
-    except (FileNotFoundError, KeyboardInterrupt) as exc:
-        print(f"hevpg {args.command}: error: {exc}", file=sys.stderr)
-        return 2
-    except BrokenPipeError:
-        # Output piped into e.g. `head`: stop quietly, as Unix tools do.
-        import os
+    with warnings.catch_warnings():
+        warnings.showwarning = _show_warning(args.command)
+        warnings.simplefilter("always", HevpgWarning)
+        try:
+            return int(args.func(args) or 0)
+        except (HevpgError, OSError, UnicodeDecodeError) as exc:
+            if isinstance(exc, BrokenPipeError):
+                return _quiet_broken_pipe()
+            print(f"hevpg {args.command}: error: {_error_text(exc)}", file=sys.stderr, flush=True)
+            return 2
+        except KeyboardInterrupt as exc:
+            # A command that kept partial work says so in the exception's text.
+            print(f"hevpg {args.command}: interrupted{': ' + str(exc) if str(exc) else ''}", file=sys.stderr, flush=True)
+            return 130
 
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())
-        return 0
+
+def _quiet_broken_pipe() -> int:
+    """Output piped into e.g. ``head``: stop quietly, as Unix tools do."""
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())
+    return 0
 
 
 if __name__ == "__main__":  # pragma: no cover

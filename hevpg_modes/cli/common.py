@@ -1,15 +1,32 @@
-"""Helpers shared by the sub-commands: JSON output, progress on stderr, output folder."""
+"""Helpers shared by the sub-commands: JSON output, progress on stderr, input and output checks."""
 
 from __future__ import annotations
 
 import json
+import math
+import os
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
 
-__all__ = ["print_json", "print_key_values", "log", "out_dir", "Progress"]
+from ..errors import HevpgWarning, InputFileError, OptionError, OutputPathError
+
+__all__ = [
+    "print_json",
+    "strict_json",
+    "print_key_values",
+    "log",
+    "warn",
+    "out_dir",
+    "check_input_file",
+    "check_out_dir",
+    "check_out_file",
+    "check_positive",
+    "Progress",
+]
 
 
 def _json_default(value):
@@ -24,15 +41,40 @@ def _json_default(value):
     raise TypeError(f"not JSON serialisable: {type(value).__name__}")
 
 
-def print_json(obj) -> None:
-    """Print ``obj`` as JSON on stdout (and nothing else).
+def strict_json(obj):
+    """Copy of ``obj`` in which every NaN or infinite float is None (strict JSON has neither).
 
     Parameters
     ----------
     obj : object
-        JSON-serialisable data; numpy scalars and arrays and paths are converted.
+        Nested dicts, lists, tuples, numbers (numpy scalars and arrays included).
+
+    Returns
+    -------
+    object
+        The same structure with plain Python numbers; non-finite floats are None.
     """
-    json.dump(obj, sys.stdout, indent=2, default=_json_default)
+    if isinstance(obj, dict):
+        return {k: strict_json(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [strict_json(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return strict_json(obj.tolist())
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if math.isfinite(obj) else None
+    return obj
+
+
+def print_json(obj) -> None:
+    """Print ``obj`` as strict JSON on stdout (and nothing else).
+
+    Parameters
+    ----------
+    obj : object
+        JSON-serialisable data; numpy scalars and arrays and paths are
+        converted, NaN and infinities become null (see :func:`strict_json`).
+    """
+    json.dump(strict_json(obj), sys.stdout, indent=2, default=_json_default, allow_nan=False)
     sys.stdout.write("\n")
 
 
@@ -63,6 +105,153 @@ def log(message: str) -> None:
     print(message, file=sys.stderr, flush=True)
 
 
+def warn(message: str) -> None:
+    """Issue a :class:`~hevpg_modes.errors.HevpgWarning` (one ``warning:`` line on stderr under ``hevpg``).
+
+    Parameters
+    ----------
+    message : str
+    """
+    warnings.warn(message, HevpgWarning, stacklevel=2)
+
+
+def _nearest_existing(path: Path) -> Path:
+    for parent in (path, *path.parents):
+        if parent.exists():
+            return parent
+    return Path(".")
+
+
+def check_input_file(value, what: str) -> None:
+    """Refuse an input path that exists but cannot be read as text, before any computation.
+
+    A value that does not exist is left to the loader (it may be a preset or
+    bundled name, and the loader's message lists those), unless it looks like
+    a file name (it has a folder part or a suffix).
+
+    Parameters
+    ----------
+    value : str or path-like or None
+        The option's value (None: nothing to check).
+    what : str
+        The option, for the message (e.g. ``"--vehicle"``).
+
+    Raises
+    ------
+    InputFileError
+        A directory, an unreadable file, a file that is not UTF-8 text, or a
+        missing file name.
+    """
+    if value is None:
+        return
+    path = Path(value)
+    if path.is_dir():
+        raise InputFileError(f"{what} {str(value)!r} is a directory; give a file")
+    if not path.exists():
+        if os.sep in str(value) or "/" in str(value):
+            raise InputFileError(f"{what} {str(value)!r}: no such file")
+        return
+    try:
+        with open(path, "rb") as fh:
+            data = fh.read()
+    except OSError as exc:
+        raise InputFileError(f"{what} {str(value)!r} cannot be read: {exc.strerror or exc}") from None
+    try:
+        data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputFileError(
+            f"{what} {str(value)!r} is not UTF-8 text (byte {exc.start} is {data[exc.start]:#04x}); "
+            "save it as UTF-8"
+        ) from None
+
+
+def _check_writable_parent(path: Path, what: str) -> None:
+    parent = _nearest_existing(path.parent if str(path.parent) else Path("."))
+    if not parent.is_dir():
+        raise OutputPathError(f"{what} {str(path)!r}: {str(parent)!r} is a file, not a folder")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise OutputPathError(f"{what} {str(path)!r}: folder {str(parent)!r} is not writable; choose another place")
+
+
+def check_out_dir(path, what: str = "--out") -> None:
+    """Check, before any computation, that the output folder ``path`` can be created and written.
+
+    Parameters
+    ----------
+    path : str or path-like or None
+        The ``--out`` folder (None: nothing to check).
+    what : str
+        The option, for the message.
+
+    Raises
+    ------
+    OutputPathError
+        A file in the way, a read-only folder or parent.
+    """
+    if path is None:
+        return
+    folder = Path(path)
+    if folder.exists() and not folder.is_dir():
+        raise OutputPathError(f"{what} {str(path)!r} is a file, not a folder; remove it or choose another folder")
+    if folder.is_dir():
+        if not os.access(folder, os.W_OK | os.X_OK):
+            raise OutputPathError(f"{what} folder {str(path)!r} is not writable; choose another folder")
+        return
+    _check_writable_parent(folder, what)
+
+
+def check_out_file(path, what: str = "--out") -> None:
+    """Check, before any computation, that the output file ``path`` can be written.
+
+    Parameters
+    ----------
+    path : str or path-like or None
+        The output file (None: nothing to check).
+    what : str
+        The option, for the message.
+
+    Raises
+    ------
+    OutputPathError
+        A folder in the way, a missing or read-only parent folder.
+    """
+    if path is None:
+        return
+    target = Path(path)
+    if target.is_dir():
+        raise OutputPathError(f"{what} {str(path)!r} is a folder; give a file name (e.g. {str(path).rstrip('/')}/rows.csv)")
+    parent = target.parent if str(target.parent) else Path(".")
+    if not parent.exists():
+        raise OutputPathError(f"{what} {str(path)!r}: folder {str(parent)!r} does not exist; create it first")
+    _check_writable_parent(target, what)
+    if target.exists() and not os.access(target, os.W_OK):
+        raise OutputPathError(f"{what} {str(path)!r} exists and is read-only")
+
+
+def check_positive(value, option: str, allow_none: bool = True, minimum: float = 1) -> None:
+    """Refuse an option value below ``minimum`` (e.g. ``--workers 0``) instead of taking a default.
+
+    Parameters
+    ----------
+    value : int or float or None
+        The value given.
+    option : str
+        The option, for the message.
+    allow_none : bool
+        None (option not given) is accepted.
+    minimum : float
+        Smallest accepted value.
+
+    Raises
+    ------
+    OptionError
+    """
+    if value is None and allow_none:
+        return
+    if value is None or not (value >= minimum) or (isinstance(value, float) and not math.isfinite(value)):
+        raise OptionError(f"{option} must be >= {minimum:g}, got {value!r}")
+
+
 def out_dir(path: str | None) -> Path | None:
     """Create (if needed) and return the ``--out`` folder.
 
@@ -78,6 +267,7 @@ def out_dir(path: str | None) -> Path | None:
     """
     if path is None:
         return None
+    check_out_dir(path)
     folder = Path(path)
     folder.mkdir(parents=True, exist_ok=True)
     return folder

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import argparse
 
-from .common import log, out_dir, print_json
+from ..errors import InfeasibleCycleError
+from .common import check_input_file, check_out_dir, check_positive, log, out_dir, print_json
 
 __all__ = ["register", "run"]
 
@@ -56,6 +57,7 @@ def run(args: argparse.Namespace) -> int:
     from ..compare import compare_topologies, format_table
     from ..outputs.compare import write_compare_outputs
 
+    _check_inputs(args)
     folder = out_dir(args.out)
     log("hevpg compare: running the DP on each topology ...")
     result = compare_topologies(args.topologies, cycle=args.cycle, vehicle=args.vehicle, grid=args.grid,
@@ -71,6 +73,31 @@ def run(args: argparse.Namespace) -> int:
             log(f"wrote {path}")
     if args.json:
         print_json(result.to_dict())
-        return 0
-    print(format_table(result))
+    else:
+        print(format_table(result))
+    failed = [r for r in result.results if "error" in r]
+    if failed and len(failed) == len(result.results):
+        raise InfeasibleCycleError(
+            f"every topology failed on {result.cycle} (first: {failed[0]['topology']}: {failed[0]['error']})"
+        )
     return 0
+
+
+def _check_inputs(args: argparse.Namespace) -> None:
+    """Files, topologies and options checked before the first DP starts."""
+    from ..cycles import load_cycle
+    from ..topology import load_topology
+
+    check_positive(args.workers, "--workers")
+    check_positive(args.repeat, "--repeat", allow_none=False)
+    check_input_file(args.cycle, "--cycle")
+    check_input_file(args.vehicle, "--vehicle")
+    for name in args.topologies or []:
+        check_input_file(name, "--topologies")
+        load_topology(name)
+    load_cycle(args.cycle)
+    if args.vehicle:
+        from ..components.params import load_powertrain
+
+        load_powertrain(args.vehicle)
+    check_out_dir(args.out)

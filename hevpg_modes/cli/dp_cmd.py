@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import argparse
 
-from .common import log, out_dir, print_json, print_key_values
+from ..errors import OptionError
+from .common import check_input_file, check_out_dir, log, out_dir, print_json, print_key_values
 
 __all__ = ["register", "run"]
 
@@ -67,8 +68,10 @@ def run(args: argparse.Namespace) -> int:
     from ..components.params import load_powertrain
     from ..cycles import load_cycle
     from ..dp import run_dp
+    from ..dp.report import shortfall_note
     from ..topology import load_topology
 
+    check_options(args)
     topology = load_topology(args.topology)
     cycle = load_cycle(args.cycle)
     powertrain = load_powertrain(args.vehicle)
@@ -76,7 +79,10 @@ def run(args: argparse.Namespace) -> int:
     result = run_dp(topology, cycle, powertrain, soc_final=args.soc_final, grid=args.grid,
                     soc_target=args.soc_target, shift_penalty=args.shift_penalty, shift_cost_g=args.shift_cost,
                     reduce=not args.no_pareto, strict=args.strict, repeat=args.repeat)
-    totals = result.totals
+    totals = dict(result.totals)
+    note = shortfall_note(totals)
+    if note:
+        totals["notes"] = {**totals.get("notes", {}), "shortfall": note}
     folder = out_dir(args.out)
     if folder is not None:
         from ..outputs.dp import write_dp_outputs
@@ -89,6 +95,8 @@ def run(args: argparse.Namespace) -> int:
         return 0
     print(f"{topology.name} on {totals['cycle']} ({args.soc_final}, grid {totals['grid']}): "
           f"{totals['distance_km']:.2f} km")
+    for key, text in totals.get("notes", {}).items():
+        print(f"  NOTE ({key}): {text}")
     print_key_values(totals, _JSON_KEYS[4:], width=24)
     print("  time per mode type [s]  " + ", ".join(f"{k}: {v:g}" for k, v in totals["time_per_mode_type_s"].items()))
     if totals["infeasible"]:
@@ -98,3 +106,25 @@ def run(args: argparse.Namespace) -> int:
         if len(totals["infeasible"]) > 20:
             print(f"    ... and {len(totals['infeasible']) - 20} more (see --json)")
     return 0
+
+
+def check_options(args: argparse.Namespace) -> None:
+    """Refuse, before any computation, input files that cannot be read and options that would do nothing.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed ``hevpg dp`` arguments.
+
+    Raises
+    ------
+    OptionError, InputFileError, OutputPathError
+    """
+    if args.soc_target is not None and args.soc_final != "sustain":
+        raise OptionError(f"--soc-target applies only to --soc-final sustain (got --soc-final {args.soc_final}); "
+                          "drop --soc-target")
+    if args.repeat < 1:
+        raise OptionError(f"--repeat must be >= 1, got {args.repeat}")
+    for option, value in (("--topology", args.topology), ("--cycle", args.cycle), ("--vehicle", args.vehicle)):
+        check_input_file(value, option)
+    check_out_dir(args.out)

@@ -14,6 +14,7 @@ import numpy as np
 from ..accounting import battery_energy_j, equivalence_g_per_j
 from ..errors import InfeasibleCycleError
 from .costs import _soc_change
+from .problem import capability_summary
 
 __all__: list[str] = []
 
@@ -58,6 +59,13 @@ def _reachable_boundary(problem) -> np.ndarray:
         over = np.flatnonzero(b > battery.soc_max + 1e-12)
         k = int(over[-1]) if over.size else 0
         n = problem.n_steps
+        capability = capability_summary(problem.candidates)
+        if capability is not None:
+            # The SoC bound fails because the cycle asks for more than the powertrain has: say that first.
+            raise InfeasibleCycleError(
+                f"{problem.topology.name} cannot follow {problem.cycle.name}: {capability}; the SoC constraints "
+                "cannot be met either (the battery is drained by the steps at full power)"
+            )
         raise InfeasibleCycleError(
             f"{problem.topology.name} on {problem.cycle.name}: the SoC constraints cannot be met: charging as "
             f"hard as the powertrain can from SoC_0 = {soc0:.4f} does not reach the final bound {low_end:.4f} "

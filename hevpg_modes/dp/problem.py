@@ -13,7 +13,7 @@ from ..candidates import CandidateSet, ControlGrid, OperatingMode, generate_cand
 from ..errors import DPOptionError, InfeasibleCycleError
 from .costs import _candidate_cost, _side_by_side, _soc_change, _Steps
 
-__all__ = ["SOC_FINAL_OPTIONS", "DPProblem", "DPSolution", "DPResult", "modes_for", "build_problem"]
+__all__ = ["SOC_FINAL_OPTIONS", "DPProblem", "DPSolution", "DPResult", "modes_for", "build_problem", "capability_summary"]
 
 #: Final-SoC treatments (``docs/dp.md``).
 SOC_FINAL_OPTIONS = ("sustain", "free", "thesis")
@@ -208,11 +208,31 @@ class DPResult:
         return list(self.totals["infeasible"])
 
 
-def _check_options(soc_final, repeat) -> None:
+def _check_options(soc_final, repeat, shift_penalty, soc_target, reduce, strict) -> None:
     if soc_final not in SOC_FINAL_OPTIONS:
         raise DPOptionError(f"unknown soc_final {soc_final!r}; valid options: {', '.join(SOC_FINAL_OPTIONS)}")
     if isinstance(repeat, bool) or not isinstance(repeat, (int, np.integer)) or repeat < 1:
         raise DPOptionError(f"repeat must be a positive integer, got {repeat!r}")
+    # A string such as "no" is truthy: only real booleans say what the caller meant.
+    for name, value in (("shift_penalty", shift_penalty), ("reduce", reduce), ("strict", strict)):
+        if value is not None and not isinstance(value, (bool, np.bool_)):
+            raise DPOptionError(f"{name} must be True or False, got {value!r}")
+    if soc_target is not None and soc_final != "sustain":
+        raise DPOptionError(
+            f"soc_target applies only to soc_final='sustain' (got soc_final={soc_final!r}); drop soc_target"
+        )
+
+
+def _check_final_drive(topology, powertrain) -> None:
+    """The DP uses the vehicle's final drive: refuse a topology that states another one."""
+    stated = float(topology.final_drive)
+    used = float(powertrain.vehicle.final_drive_ratio)
+    if abs(stated - used) > 1e-9 * max(1.0, abs(used)):
+        raise DPOptionError(
+            f"topology {topology.name!r} has final_drive {stated:g} but the vehicle "
+            f"({powertrain.source or 'thesis vehicle'}) has vehicle.final_drive_ratio {used:g}; the DP uses one "
+            "final drive: make them equal (edit the topology's final_drive or the vehicle file)"
+        )
 
 
 def _load_inputs(topology, cycle, powertrain, repeat):
@@ -246,6 +266,34 @@ def _candidates_for(modes, cycle, powertrain, grid, soc_final, reduce, candidate
     if len(candidates.modes) != len(modes):
         raise DPOptionError("candidates were generated for another topology")
     return candidates, 0.0
+
+
+def capability_summary(candidates) -> str | None:
+    """Where the demand is beyond what the powertrain can deliver, in words (None: every step is met).
+
+    Parameters
+    ----------
+    candidates : CandidateSet
+        Candidates of a topology over a cycle.
+
+    Returns
+    -------
+    str or None
+        Number of steps, their time span, the peak speed [km/h], wheel power
+        [kW] and output torque demand [N m] there, and the first reason.
+    """
+    info, d = candidates.info, candidates.demand
+    bad = np.flatnonzero((info.shortfall_nm > 0) | ~info.feasible)
+    if bad.size == 0:
+        return None
+    k = int(bad[0])
+    t = d.time_s[bad]
+    return (
+        f"demand beyond capability at {bad.size} of {d.n_steps} step(s), t = {t[0]:g}-{t[-1]:g} s "
+        f"(there up to {np.max(d.speed_m_s[bad]) * 3.6:.0f} km/h, {np.max(d.wheel_power_w[bad]) / 1000:.0f} kW at "
+        f"the wheels, {np.max(np.abs(d.output_torque_demand_nm[bad])):.0f} N m at the output); "
+        f"first at t = {d.time_s[k]:g} s: {info.reason[k] or 'no admissible control'}"
+    )
 
 
 def _check_strict(topology, cycle, candidates) -> None:
@@ -294,8 +342,9 @@ def build_problem(
     """
     from ..components.battery import EnergyCountingBattery
 
-    _check_options(soc_final, repeat)
+    _check_options(soc_final, repeat, shift_penalty, soc_target, reduce, strict)
     topology, cycle, powertrain = _load_inputs(topology, cycle, powertrain, repeat)
+    _check_final_drive(topology, powertrain)
     grid = resolve_grid(grid)
     if not (shift_cost_g >= 0) or not np.isfinite(shift_cost_g):
         raise DPOptionError(f"shift_cost_g must be a finite number >= 0, got {shift_cost_g!r}")

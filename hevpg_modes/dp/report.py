@@ -8,7 +8,7 @@ import pandas as pd
 from ..accounting import FUEL_DENSITY_G_L, equivalent_fuel_g
 from ..candidates import CANDIDATE_FIELDS, CandidateSet
 
-__all__ = ["FRAME_COLUMNS"]
+__all__ = ["FRAME_COLUMNS", "shortfall_note"]
 
 #: Columns of :attr:`DPResult.frame`, the input of the forward simulation.
 FRAME_COLUMNS = (
@@ -39,6 +39,29 @@ FRAME_COLUMNS = (
     "wheel_power_w",
     "feasible",
 )
+
+
+def shortfall_note(totals: dict) -> str | None:
+    """A sentence to print beside the fuel figure when part of the demand was not delivered.
+
+    Parameters
+    ----------
+    totals : dict
+        The ``hevpg dp --json`` object.
+
+    Returns
+    -------
+    str or None
+        None when the whole demand was met.
+    """
+    missed = totals.get("missed_wheel_energy_kj", 0.0)
+    if not missed or missed <= 0:
+        return None
+    wheel = totals.get("wheel_energy_kj", 0.0)
+    share = f" ({missed / wheel * 100:.0f}%)" if wheel > 0 else ""
+    return (f"{missed:.1f} of {wheel:.1f} kJ{share} of the wheel energy could not be delivered at "
+            f"{totals.get('shortfall_steps', 0)} step(s) (demand beyond capability): the fuel figure is for "
+            "a lighter drive than the cycle asks")
 
 
 def _build_frame(cs: CandidateSet, modes, chosen_mode, chosen_col, soc) -> pd.DataFrame:
@@ -132,7 +155,10 @@ def _totals(problem, frame, soc, objective) -> dict:
     wheel_pos = float(np.sum(np.maximum(d.wheel_power_w, 0.0)) * dt / 1000.0)
     missed = float(np.sum(short * d.output_speed_rad_s) * dt / 1000.0 * powertrain.vehicle.final_drive_efficiency)
     litres = total / FUEL_DENSITY_G_L
-    return {
+    notes = {}
+    if distance_km <= 0:
+        notes["fuel_l_100km"] = "the cycle covers no distance: fuel per 100 km is undefined"
+    totals = {
         "topology": problem.topology.name,
         "cycle": problem.cycle.name,
         "soc_final_mode": problem.soc_final,
@@ -140,7 +166,7 @@ def _totals(problem, frame, soc, objective) -> dict:
         "engine_fuel_g": engine_fuel,
         "equivalent_fuel_g": eq,
         "total_fuel_g": total,
-        "fuel_l_100km": litres / distance_km * 100.0 if distance_km > 0 else float("nan"),
+        "fuel_l_100km": litres / distance_km * 100.0 if distance_km > 0 else None,
         "distance_km": distance_km,
         "soc_initial": float(soc[0]),
         "soc_final": float(soc[-1]),
@@ -164,3 +190,7 @@ def _totals(problem, frame, soc, objective) -> dict:
         "shift_cost_g": float(problem.shift_cost_g),
         "runtime_s": 0.0,
     }
+    if notes:
+        # Only when a figure is undefined, so that ordinary totals keep their keys.
+        totals["notes"] = notes
+    return totals
