@@ -4,6 +4,24 @@ Each subclasses the built-in exception a caller would expect, so that
 ``except ValueError`` keeps working (habit borrowed from python-control).
 """
 
+__all__ = [
+    "HevpgError",
+    "TopologyError",
+    "CycleError",
+    "ComponentError",
+    "InfeasibleCycleError",
+    "GridError",
+    "DPOptionError",
+    "EnumerationError",
+    "PolicyError",
+    "SimulationError",
+    "OptionError",
+    "InputFileError",
+    "OutputPathError",
+    "OutputLockedError",
+    "HevpgWarning",
+]
+
 
 class HevpgError(Exception):
     """Base class of every error raised on purpose by hevpg_modes."""

@@ -36,7 +36,6 @@ KNOWN_UNDOCUMENTED: set[str] = {
 # then unchecked).  Same rule: this list may only shrink.
 KNOWN_WITHOUT_ALL: set[str] = {
     "hevpg_modes.cli.simulate_cmd",
-    "hevpg_modes.errors",
 }
 
 
