@@ -1,30 +1,11 @@
 """Layouts of 1-3 planetary gears, their clutch candidates and reachable clutch states.
 
-Definitions (``docs/enumeration.md`` states and justifies them):
-
-* A **layout** puts the engine, MG1, MG2 and the output on distinct nodes of
-  ``n`` PGs; with ``share="mg2"`` MG2 sits on the output node (thesis 1PG-1),
-  with ``share="either"`` MG1 or MG2 may.  Ratios are parameters, not part of
-  the layout.  ``links=K`` adds exactly K permanent node-node links between
-  different PGs (none by default, as in the thesis): a link set must be a
-  forest that never joins two nodes of one PG (that would lock it for good),
-  and components then sit on distinct *shafts* (link-joined node groups).
-* Two layouts are the **same** when relabelling the PGs maps one onto the
-  other (node roles and component labels kept).  :func:`canonical_layout`
-  takes the smallest encoding over the ``n!`` relabellings; the tests check it
-  against networkx isomorphism of :func:`layout_graph` and brute force.
-* A clutch state merges nodes (and ground) into a **partition**.  A gear with
-  two of its nodes in one block turns as one piece (Willis), so the partition
-  is *closed*: its third node joins that block.  Two clutch sets are the same
-  state when they give the same closed partition.
-* **Clutch candidates**: every node-node pair and every node-ground pair,
-  minus those with the same closed partition as an earlier one (the three
-  lock-ups of a PG: the sun-ring one is kept) and minus the brake on the
-  output's shaft (it locks the vehicle).  With no links:
-  ``C(3n,2) + 3n - 2n - 1`` = 3, 16, 38 (thesis eq. 3.10).
-* The **states** of a layout are all closed partitions reachable from subsets
-  of its candidates, each with its smallest clutch set (the lexicographically
-  first among the smallest), found level by level (:func:`reachable_states`).
+A layout puts the engine, MG1, MG2 and the output on nodes of ``n`` PGs, with
+optional permanent links; two layouts are the same when relabelling the PGs
+maps one onto the other (:func:`canonical_layout`).  A clutch state is a
+closed partition of the nodes and ground (:func:`join`).  ``docs/enumeration.md``
+(sections 1.1-1.4) states and justifies every definition: layouts, links,
+clutch candidates (thesis eq. 3.10) and reachable states.
 """
 
 from __future__ import annotations
@@ -77,17 +58,12 @@ DEFAULT_RATIOS = (Fraction(13, 5), Fraction(263, 100), Fraction(27, 10))
 
 
 def default_ratios(n_pgs: int) -> list[tuple[int, int]]:
-    """``(R, S)`` of the default ratios for ``n_pgs`` PGs (2.6, 2.63, 2.7, then 2.8, 2.9...).
+    """``(R, S)`` teeth of the default ratios for ``n_pgs`` PGs (2.6, 2.63, 2.7, then 2.8, 2.9...).
 
     Parameters
     ----------
     n_pgs : int
         Number of planetary gears.
-
-    Returns
-    -------
-    list of (int, int)
-        Ring and sun teeth of each PG.
     """
     values = list(DEFAULT_RATIOS[:n_pgs]) + [Fraction(27 + p, 10) for p in range(1, n_pgs - 2)]
     return [ratio_pair(v) for v in values]
@@ -105,25 +81,17 @@ def node_short(i: int) -> str:
     ----------
     i : int
         Node index: ``3p + r`` is role ``S, R, C`` (r = 0, 1, 2) of gear ``p`` (from 0).
-
-    Returns
-    -------
-    str
     """
     return f"{ROLES[i % 3]}{i // 3 + 1}"
 
 
 def node_name(i: int) -> str:
-    """Topology node name of node ``i``: ``PG1.S``...
+    """Topology node name of node ``i`` (``PG1.S``...; ``i`` as in :func:`node_short`).
 
     Parameters
     ----------
     i : int
-        Node index: ``3p + r`` is role ``S, R, C`` (r = 0, 1, 2) of gear ``p`` (from 0).
-
-    Returns
-    -------
-    str
+        Node index.
     """
     return f"PG{i // 3 + 1}.{ROLES[i % 3]}"
 
@@ -236,24 +204,19 @@ def _ratio_value(pair: tuple[int, int]):
 
 
 def ratio_list(ratios, n: int) -> list[tuple[int, int]]:
-    """Ring-to-sun ratios of ``n`` PGs as ``(R, S)`` teeth pairs.
+    """Ring-to-sun ratios of ``n`` PGs as ``(R, S)`` teeth pairs; EnumerationError unless 1 or ``n`` are given.
 
     Parameters
     ----------
     ratios : sequence or None
-        One ratio for every PG or one per PG: numbers, exact strings
-        (``"263/100"``) or ``(R, S)`` pairs [-].  None: :func:`default_ratios`.
+        One ratio for every PG or one per PG: numbers, exact strings (``"263/100"``)
+        or ``(R, S)`` pairs [-].  None: :func:`default_ratios`.
     n : int
         Number of planetary gears.
 
     Returns
     -------
     list of (int, int)
-
-    Raises
-    ------
-    EnumerationError
-        Neither one nor ``n`` ratios were given.
     """
     if ratios is None:
         return default_ratios(n)
@@ -276,10 +239,6 @@ def candidate_name(candidate: tuple[int, int], n_pgs: int) -> str:
         The two nodes the clutch joins (ground = ``3 n_pgs``).
     n_pgs : int
         Number of planetary gears.
-
-    Returns
-    -------
-    str
     """
     a, b = candidate
     return f"{node_short(a)}-gnd" if b == 3 * n_pgs else f"{node_short(a)}-{node_short(b)}"
@@ -309,7 +268,6 @@ def join(labels: Sequence[int], a: int, b: int, n_pgs: int) -> tuple[int, ...]:
     Returns
     -------
     tuple of int
-        The closed partition after the join.
     """
     la, lb = labels[a], labels[b]
     if la == lb:
@@ -338,10 +296,6 @@ def partition_text(labels: Sequence[int], n_pgs: int) -> str:
         Closed partition (see :func:`join`).
     n_pgs : int
         Number of planetary gears.
-
-    Returns
-    -------
-    str
     """
     blocks: dict[int, list[str]] = {}
     for i, lab in enumerate(labels):
@@ -400,13 +354,10 @@ def labelled_layouts(n_pgs: int, share: str = "none", links: int = 0) -> list[La
 
     Parameters
     ----------
-    n_pgs : int
-        Number of planetary gears.
+    n_pgs, links : int
+        Number of planetary gears; exactly this many permanent links between them.
     share : str
-        ``"none"`` (four distinct nodes), ``"mg2"`` (MG2 on the output node) or
-        ``"either"`` (MG1 or MG2 on the output node).
-    links : int
-        Exactly this many permanent links between PGs.
+        ``"none"``, ``"mg2"`` (MG2 on the output node) or ``"either"`` (MG1 or MG2 on it).
 
     Returns
     -------
@@ -429,22 +380,14 @@ def labelled_layouts(n_pgs: int, share: str = "none", links: int = 0) -> list[La
 
 
 def check_layout_options(n_pgs: int, share: str, links: int) -> None:
-    """Reject layout options that give no layout.
+    """Raise EnumerationError for options that give no layout (out of range, or too few shafts).
 
     Parameters
     ----------
-    n_pgs : int
-        Number of planetary gears.
+    n_pgs, links : int
+        Number of planetary gears; exactly this many permanent links between them.
     share : str
-        ``"none"`` (four distinct nodes), ``"mg2"`` (MG2 on the output node) or
-        ``"either"`` (MG1 or MG2 on the output node).
-    links : int
-        Exactly this many permanent links between PGs.
-
-    Raises
-    ------
-    EnumerationError
-        An option is out of range, or the four components do not fit on the shafts.
+        ``"none"``, ``"mg2"`` (MG2 on the output node) or ``"either"`` (MG1 or MG2 on it).
     """
     if not isinstance(n_pgs, int) or n_pgs < 1:
         raise EnumerationError(f"--pgs must be a positive integer, got {n_pgs!r}")
@@ -493,11 +436,6 @@ def canonical_layout(layout: Layout) -> Layout:
     Parameters
     ----------
     layout : Layout
-        Component nodes and permanent links of the gearbox.
-
-    Returns
-    -------
-    Layout
     """
     images = [_relabel(layout, p) for p in permutations(range(layout.n_pgs))]
     return min(images, key=_encoding)
@@ -506,18 +444,14 @@ def canonical_layout(layout: Layout) -> Layout:
 def unique_layouts(n_pgs: int, share: str = "none", links: int = 0) -> list[Layout]:
     """One canonical representative per class of layouts equal up to PG relabelling.
 
-    Sorted by link set, then by the nodes of (output, engine, mg1, mg2): the
-    order of ``layout_id`` in every result.
+    Sorted by :func:`listing_order`: the order of ``layout_id`` in every result.
 
     Parameters
     ----------
-    n_pgs : int
-        Number of planetary gears.
+    n_pgs, links : int
+        Number of planetary gears; exactly this many permanent links between them.
     share : str
-        ``"none"`` (four distinct nodes), ``"mg2"`` (MG2 on the output node) or
-        ``"either"`` (MG1 or MG2 on the output node).
-    links : int
-        Exactly this many permanent links between PGs.
+        ``"none"``, ``"mg2"`` (MG2 on the output node) or ``"either"`` (MG1 or MG2 on it).
 
     Returns
     -------
@@ -528,23 +462,18 @@ def unique_layouts(n_pgs: int, share: str = "none", links: int = 0) -> list[Layo
 
 
 def listing_order(layout: Layout) -> tuple:
-    """Sort key of the layout listing: link set, then component nodes.
+    """Sort key of the layout listing: link set, then the nodes of (output, engine, mg1, mg2).
 
     Parameters
     ----------
     layout : Layout
-        Component nodes and permanent links of the gearbox.
-
-    Returns
-    -------
-    tuple
     """
     # grouped by link set, then by output node: layouts in a row share a state table
     return (layout.links, layout.components)
 
 
 def layout_graph(layout: Layout):
-    """Labelled graph of a layout for networkx isomorphism.
+    """Labelled graph (networkx) of a layout for isomorphism tests.
 
     Vertices: the 3n nodes (attribute ``label`` = role S/R/C) and one vertex
     per component (``label`` = its name), joined to every node of its shaft.
@@ -556,11 +485,6 @@ def layout_graph(layout: Layout):
     Parameters
     ----------
     layout : Layout
-        Component nodes and permanent links of the gearbox.
-
-    Returns
-    -------
-    networkx.Graph
     """
     import networkx as nx
 
@@ -587,7 +511,6 @@ def layout_classes_networkx(layouts: Sequence[Layout]) -> list[list[Layout]]:
     Parameters
     ----------
     layouts : sequence of Layout
-        The layouts to group.
 
     Returns
     -------
@@ -629,12 +552,11 @@ def clutch_candidates(layout: Layout) -> tuple[tuple[int, int], ...]:
     Parameters
     ----------
     layout : Layout
-        Component nodes and permanent links of the gearbox.
 
     Returns
     -------
     tuple of (int, int)
-        Node pairs joined by each clutch candidate.
+        The two elements each candidate joins.
     """
     n = layout.n_pgs
     ground = 3 * n
@@ -656,17 +578,12 @@ def clutch_candidates(layout: Layout) -> tuple[tuple[int, int], ...]:
 
 
 def candidate_count_formula(n_pgs: int) -> int:
-    """Thesis eq. 3.10: ``C(3n, 2) + 3n - 2n - 1`` (3, 16, 38 for n = 1, 2, 3).
+    """Clutch candidates without links, thesis eq. 3.10: ``C(3n, 2) + 3n - 2n - 1`` (3, 16, 38 for n = 1, 2, 3).
 
     Parameters
     ----------
     n_pgs : int
         Number of planetary gears.
-
-    Returns
-    -------
-    int
-        Number of clutch candidates of a layout without links.
     """
     return comb(3 * n_pgs, 2) + 3 * n_pgs - 2 * n_pgs - 1
 
@@ -675,10 +592,6 @@ def reachable_states(
     base: tuple[int, ...], candidates: Sequence[tuple[int, int]], n_pgs: int, max_clutches: int | None = None
 ) -> list[tuple[tuple[int, ...], tuple[int, ...]]]:
     """Every closed partition reachable from subsets of ``candidates``.
-
-    Returns ``(labels, clutches)`` pairs sorted by number of clutches then
-    clutch indices; ``clutches`` (indices into ``candidates``) is the
-    lexicographically first of the smallest clutch sets giving the partition.
 
     Level k extends each level-(k-1) state by the candidates after its last
     one.  That finds the right set: removing the last clutch of the first
@@ -700,6 +613,9 @@ def reachable_states(
     Returns
     -------
     list of (tuple of int, tuple of int)
+        ``(labels, clutches)`` sorted by number of clutches then clutch indices;
+        ``clutches`` (indices into ``candidates``) is the lexicographically first
+        of the smallest clutch sets giving the partition.
     """
     seen: dict[tuple[int, ...], tuple[int, ...]] = {base: ()}
     level = [base]
