@@ -136,16 +136,12 @@ def make_spec(
     links : int
         Exactly this many permanent links between PGs.
     ratio : str, float or sequence, optional
-        Ring-to-sun ratio [-], one for every PG or one per PG (``"2.6,2.63"``);
-        decimals are read exactly (2.63 = 263/100).  None: :func:`default_ratios`.
+        Ring-to-sun ratio [-], one for every PG or one per PG (``"2.6,2.63"``); decimals
+        are read exactly (2.63 = 263/100).  None: :func:`default_ratios`.
     max_dof : int
         States with more independent speeds are infeasible.
     max_clutches : int, optional
         Only states with at most this many engaged clutches (None: every state).
-
-    Returns
-    -------
-    EnumerationSpec
     """
     share = "either" if either_mg_on_output else "mg2" if mg2_on_output else "none"
     if isinstance(ratio, str):
@@ -235,7 +231,7 @@ def classify_layout(
     design: DesignRequest | None = None,
     candidates: Sequence[tuple[int, int]] | None = None,
 ) -> LayoutResult:
-    """Enumerate and classify every clutch state of one layout.
+    """Enumerate and classify every clutch state of one layout (a :class:`LayoutResult`).
 
     Useful states keep their order (clutch count, then clutch indices); a
     useful state whose ``K`` column space (equivalently ``K`` up to basis and
@@ -244,19 +240,13 @@ def classify_layout(
     Parameters
     ----------
     spec : EnumerationSpec
-        Ratios, dof limit, clutch limit and final drive of the run.
     layout : Layout
-        Nodes of the engine, MG1, MG2 and output, and the permanent links.
     keep_rows : bool
         Keep one row per useful state in :attr:`LayoutResult.rows`.
     design : DesignRequest, optional
         Also search the layout for designs reaching the requested mode types.
     candidates : sequence of (int, int), optional
         Clutch candidates to combine (default :func:`clutch_candidates`).
-
-    Returns
-    -------
-    LayoutResult
     """
     n = layout.n_pgs
     candidates = clutch_candidates(layout) if candidates is None else tuple(candidates)
@@ -308,23 +298,16 @@ def classify_layout(
 def classify_chunk(
     spec: EnumerationSpec, layouts: Sequence[Layout], keep_rows: bool = True, design: DesignRequest | None = None
 ) -> list[LayoutResult]:
-    """Worker task: :func:`classify_layout` for each layout of a chunk (picklable, pure).
+    """Worker task: :func:`classify_layout` for each layout of a chunk, in order (picklable, pure).
 
     Parameters
     ----------
     spec : EnumerationSpec
-        The enumeration request.
     layouts : sequence of Layout
-        The layouts of the chunk.
     keep_rows : bool
         Keep the useful-state rows of each layout.
     design : DesignRequest, optional
         Also search each layout for designs.
-
-    Returns
-    -------
-    list of LayoutResult
-        In the order of ``layouts``.
     """
     return [classify_layout(spec, l, keep_rows, design) for l in layouts]
 
@@ -341,7 +324,7 @@ ROW_COLUMNS = [
 
 
 def rows_frame(layout_id: int, result: LayoutResult):
-    """One row per useful clutch state of a layout (columns :data:`ROW_COLUMNS`).
+    """DataFrame of one row per useful clutch state of a layout (columns :data:`ROW_COLUMNS`).
 
     Parameters
     ----------
@@ -349,10 +332,6 @@ def rows_frame(layout_id: int, result: LayoutResult):
         Position of the layout in the listing order of the run.
     result : LayoutResult
         The classified layout, with its rows kept.
-
-    Returns
-    -------
-    pandas.DataFrame
     """
     import pandas as pd
 
@@ -478,15 +457,10 @@ def result_from_record(layout: Layout, rec: dict, ratios) -> LayoutResult:
     Parameters
     ----------
     layout : Layout
-        The layout the record belongs to.
     rec : dict
         The record, as written by :meth:`LayoutResult.to_record`.
     ratios : sequence of (int, int)
         ``(R, S)`` ring and sun teeth of each PG, given to the designs.
-
-    Returns
-    -------
-    LayoutResult
     """
     designs = []
     for d in rec.get("designs", []):
@@ -604,10 +578,6 @@ def enumerate_frame(spec: EnumerationSpec | int, executor: Executor | None = Non
         Where chunks of layouts run (None: in this process).
     **kwargs
         Options of :func:`make_spec` when ``spec`` is a number of PGs.
-
-    Returns
-    -------
-    pandas.DataFrame
     """
     if not isinstance(spec, EnumerationSpec):
         spec = make_spec(spec, **kwargs)
