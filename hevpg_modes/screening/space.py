@@ -54,12 +54,15 @@ class ScreenSpec:
         Also offer disconnect clutches (a component on its own shaft).
     reach : tuple of frozenset of int
         Keep only designs whose modes reach every requirement (empty: all).
+    layouts : tuple of int
+        Only these positions in :func:`~hevpg_modes.layouts.unique_layouts` (empty: all).
     """
 
     enumeration: EnumerationSpec
     max_clutches: int = 3
     disconnects: bool = False
     reach: tuple = ()
+    layouts: tuple = ()
 
     @property
     def n_pgs(self) -> int:
@@ -68,7 +71,8 @@ class ScreenSpec:
 
 
 def make_screen_spec(n_pgs: int, *, mg2_on_output: bool = False, either_mg_on_output: bool = False, links: int = 0,
-                     ratio=None, max_clutches: int = 3, disconnects: bool = False, reach=None) -> ScreenSpec:
+                     ratio=None, max_clutches: int = 3, disconnects: bool = False, reach=None,
+                     layouts=()) -> ScreenSpec:
     """Build a :class:`ScreenSpec` from CLI-style options.
 
     Parameters
@@ -86,6 +90,8 @@ def make_screen_spec(n_pgs: int, *, mg2_on_output: bool = False, either_mg_on_ou
         Offer disconnect clutches.
     reach : str or iterable, optional
         Mode types every design must reach (:func:`~hevpg_modes.designs.parse_requirements`).
+    layouts : sequence of int
+        Restrict to these layout positions (tests, benchmarks).
 
     Returns
     -------
@@ -95,7 +101,7 @@ def make_screen_spec(n_pgs: int, *, mg2_on_output: bool = False, either_mg_on_ou
         raise EnumerationError(f"--clutches must be a non-negative integer, got {max_clutches!r}")
     spec = make_spec(n_pgs, mg2_on_output, either_mg_on_output, links, ratio)
     req = parse_requirements(reach) if reach else ()
-    return ScreenSpec(spec, max_clutches, bool(disconnects), req)
+    return ScreenSpec(spec, max_clutches, bool(disconnects), req, tuple(int(i) for i in layouts))
 
 
 @dataclass(frozen=True)
@@ -330,7 +336,10 @@ def build_space(spec: ScreenSpec, progress=None) -> DesignSpace:
     classes: dict = {}
     empty: list = []
     n_designs = 0
-    for i, layout in enumerate(unique_layouts(e.n_pgs, e.share, e.links)):
+    layouts = unique_layouts(e.n_pgs, e.share, e.links)
+    if spec.layouts:
+        layouts = [layouts[i] for i in spec.layouts]
+    for i, layout in enumerate(layouts):
         n_designs += _layout_designs(_LayoutStates(spec, layout), classes, empty)
         if progress is not None:
             progress(i + 1)

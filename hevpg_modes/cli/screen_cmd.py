@@ -1,0 +1,128 @@
+"""``hevpg screen``: certified minimum-fuel ranking of every design of n PGs with at most K clutches."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from ..errors import OptionError
+from .common import check_out_dir, check_positive, log, print_json
+
+__all__ = ["register", "run"]
+
+
+def register(subparsers) -> None:
+    """Add the ``hevpg screen`` parser to ``subparsers``.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The sub-command collection of the ``hevpg`` parser.
+    """
+    p = subparsers.add_parser(
+        "screen",
+        help="rank every design (layout + at most K clutches) by minimum fuel, with a certificate",
+        description=(
+            "Screen every design of N planetary gears (an enumerated layout plus at most K clutch candidates) "
+            "by the DP's minimum fuel over the given cycles. Designs with the same operating modes are one class; "
+            "a Lagrangian lower bound per class prunes the designs that cannot reach the top; the top rows equal "
+            "those of a DP of every design. See docs/screening.md."
+        ),
+    )
+    p.add_argument("--pgs", type=int, required=True, help="number of planetary gears (1, 2, 3)")
+    share = p.add_mutually_exclusive_group()
+    share.add_argument("--mg2-on-output", action="store_true", help="MG2 shares the output node (required for 1 PG)")
+    share.add_argument("--either-mg-on-output", action="store_true", help="MG1 or MG2 shares the output node")
+    p.add_argument("--links", type=int, default=0, help="exactly L permanent links between PGs (default 0)")
+    p.add_argument("--clutches", type=int, default=3, help="at most K clutches per design (default 3)")
+    p.add_argument("--disconnects", action="store_true",
+                   help="also offer disconnect clutches (a component on its own shaft joined to its node)")
+    p.add_argument("--ratio", default=None, help="ring-to-sun ratios, one or one per PG (default 2.6,2.63,2.7)")
+    p.add_argument("--reach", default=None, help="only designs reaching these mode types, e.g. 'ev,input-split'")
+    p.add_argument("--cycle", action="append", default=None, help="cycle name or CSV (repeatable; default us06)")
+    p.add_argument("--weights", default=None, help="weights of the cycles, e.g. 0.5,0.5 (default equal)")
+    p.add_argument("--top", type=int, default=20, help="certified top N rows (default 20)")
+    p.add_argument("--soc-final", choices=("sustain", "free"), default="sustain", help="final-SoC condition")
+    p.add_argument("--shift-cost", type=float, default=0.0, help="fixed cost per change of mode [g]")
+    p.add_argument("--out", default=None, help="folder: results CSV, top topologies, plots (and resume files)")
+    run_on = p.add_mutually_exclusive_group()
+    run_on.add_argument("--workers", type=int, default=None, help="worker processes (default 1: this process)")
+    run_on.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://host:8786")
+    p.add_argument("--json", action="store_true", help="print exactly one JSON object on stdout")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.set_defaults(func=run)
+
+
+def _weights(text):
+    if text is None:
+        return None
+    try:
+        return [float(x) for x in text.split(",") if x.strip()]
+    except ValueError as exc:
+        raise OptionError(f"--weights must be numbers separated by commas, got {text!r}") from exc
+
+
+def _client(address):
+    try:
+        from dask.distributed import Client
+    except ImportError as exc:
+        raise OptionError("--scheduler needs Dask distributed: pip install 'hevpg_modes[cluster]'") from exc
+    return Client(address)
+
+
+def _print_table(res) -> None:
+    rows = res.top()
+    names = res.cycles
+    head = f"{'rank':>4} {'status':<10} {'fuel g':>9} {'gap %':>6} {'PGs':>3} {'cl':>2} {'short s':>7} {'types':<18} design (members)"
+    print(f"{res.counts['designs']} designs, {res.counts['design_classes']} classes, "
+          f"{res.counts['distinct_modes']} distinct modes, {res.counts['dp_runs']} DPs, "
+          f"{res.counts['runtime_s']:.1f} s; cycles {', '.join(names)}")
+    print(head)
+    for r in rows:
+        fuel = "-" if r["total_fuel_g"] is None else f"{r['total_fuel_g']:.2f}"
+        gap = "-" if r["gap_pct"] is None else f"{r['gap_pct']:.2f}"
+        tie = "=" if r["tie_with_previous"] else " "
+        types = ",".join(map(str, r["mode_types"]))
+        print(f"{r['rank']:>4}{tie}{r['status']:<10} {fuel:>9} {gap:>6} {r['n_pgs_effective']:>3} {r['n_clutches']:>2} "
+              f"{r['shortfall_s']:>7.0f} {types:<18} {r['design']} ({r['n_members']})")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``hevpg screen``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+
+    Returns
+    -------
+    int
+        Exit code.
+    """
+    from ..screening import make_screen_spec, screen
+
+    check_positive(args.workers, "--workers")
+    check_positive(args.top, "--top", allow_none=False)
+    if args.out:
+        check_out_dir(args.out)
+    spec = make_screen_spec(args.pgs, mg2_on_output=args.mg2_on_output, either_mg_on_output=args.either_mg_on_output,
+                            links=args.links, ratio=args.ratio, max_clutches=args.clutches,
+                            disconnects=args.disconnects, reach=args.reach)
+    client = _client(args.scheduler) if args.scheduler else None
+    try:
+        res = screen(spec, args.cycle or ["us06"], weights=_weights(args.weights), top=args.top,
+                     soc_final=args.soc_final, shift_cost_g=args.shift_cost, workers=args.workers, client=client,
+                     out_dir=args.out, progress=not args.no_progress and sys.stderr.isatty())
+    finally:
+        if client is not None:
+            client.close()
+    if args.out:
+        from ..outputs.screening import write_screen
+
+        written = write_screen(res, args.out)
+        log(f"wrote {len(written)} files to {args.out}")
+    if args.json:
+        print_json(res.to_json())
+    else:
+        _print_table(res)
+    return 0

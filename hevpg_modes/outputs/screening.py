@@ -1,0 +1,47 @@
+"""Files of a screening (``hevpg screen --out``): all classes as CSV, the top designs as topology YAML, plots."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+__all__ = ["write_screen"]
+
+
+def write_screen(result, folder, plots: bool = True) -> list[Path]:
+    """Write ``screen.csv`` (one row per design class), ``screen.json``, ``top/NN.yaml`` and the plots.
+
+    Parameters
+    ----------
+    result : ScreenResult
+    folder : path-like
+        Output folder (created if needed).
+    plots : bool
+        Also write ``pareto.png`` and ``top_fuel.png``.
+
+    Returns
+    -------
+    list of pathlib.Path
+    """
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    written = []
+    path = folder / "screen.csv"
+    result.to_frame().to_csv(path, index=False)
+    written.append(path)
+    path = folder / "screen.json"
+    path.write_text(json.dumps(result.to_json(), indent=1, default=float))
+    written.append(path)
+    for i, row in enumerate(result.top()):
+        if row["status"] == "infeasible":
+            continue
+        path = folder / "top" / f"screen-{i + 1:02d}.yaml"
+        path.parent.mkdir(exist_ok=True)
+        path.write_text(result.topology(i).to_yaml())
+        written.append(path)
+    if plots:
+        from ..plots.screen_plots import plot_pareto, plot_top_fuel
+
+        written.append(plot_pareto(result, folder / "pareto.png"))
+        written.append(plot_top_fuel(result, folder / "top_fuel.png"))
+    return written

@@ -1,0 +1,170 @@
+"""hevpg screen: certified top-k against brute force, classes, idle gears, flagged rows, resume, executors."""
+
+from __future__ import annotations
+
+import json
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+import pytest
+
+from hevpg_modes.cycles import DriveCycle, load_cycle
+from hevpg_modes.dp.problem import modes_for
+from hevpg_modes.screening import build_space, make_screen_spec, screen
+from hevpg_modes.screening.modes_cache import key_modes, relation_key
+from hevpg_modes.screening.run import dp_design
+from hevpg_modes.state_keys import component_inertias
+
+
+@pytest.fixture(scope="module")
+def short_cycle():
+    """The first 100 s of US06 (a hard launch and a cruise): seconds per DP."""
+    us06 = load_cycle("us06")
+    return DriveCycle("us06-100", us06.time_s[:101], us06.speed_m_s[:101])
+
+
+def _brute_force(spec, cycle):
+    """DP of every design (every member of every class): totals of the ok ones, sorted."""
+    space = build_space(spec)
+    totals = []
+    for cls in space.classes:
+        for d in cls.members:
+            r = dp_design(d, spec.enumeration.ratios, [cycle], "default", "sustain", 0.0)
+            if r["status"] == "ok":
+                totals.append((r["fuel_g_by_cycle"][cycle.name], d.name))
+    return sorted(totals)
+
+
+@pytest.mark.parametrize("kwargs", [dict(n_pgs=1, mg2_on_output=True),
+                                    dict(n_pgs=2, layouts=(0, 57, 120), max_clutches=1)])
+def test_certified_top_k_equals_brute_force(short_cycle, kwargs):
+    spec = make_screen_spec(**kwargs)
+    k = 6
+    res = screen(spec, [short_cycle], top=k)
+    brute = _brute_force(spec, short_cycle)
+    got = [r for r in res.top(k) if r["status"] == "ok"]
+    assert len(got) == min(k, len(brute))
+    np.testing.assert_allclose([r["total_fuel_g"] for r in got], [b[0] for b in brute[:k]], rtol=1e-9)
+    # each reported design is one of the brute-force designs with that fuel
+    for r in got:
+        assert any(abs(f - r["total_fuel_g"]) < 1e-6 and name in r["members"] for f, name in brute)
+    assert res.counts["dp_runs"] < res.counts["design_classes"]  # something was pruned
+
+
+def test_class_members_have_identical_results_and_modes(short_cycle):
+    spec = make_screen_spec(1, mg2_on_output=True, disconnects=True)
+    space = build_space(spec)
+    inertias = component_inertias()
+    multi = [c for c in space.classes if len(c.members) > 1]
+    assert multi
+    for cls in multi[:3]:
+        fuels = [dp_design(m, spec.enumeration.ratios, [short_cycle], "default", "sustain", 0.0)["fuel_g_by_cycle"]
+                 [short_cycle.name] for m in cls.members[:3]]
+        assert np.ptp(fuels) < 1e-6
+    # the modes built from the keys are the modes run_dp builds from the topology
+    for cls in space.classes[::17]:
+        ours = {relation_key(m) for k in cls.keys for m in key_modes(k, inertias, 3)}
+        theirs = {relation_key(m) for m in modes_for(cls.representative.to_topology())}
+        assert ours == theirs
+
+
+def test_idle_gear_design_detected():
+    spec = make_screen_spec(2, max_clutches=1, layouts=(0,))
+    space = build_space(spec)
+    idle = [d for c in space.classes for d in c.members if d.idle_gears]
+    assert idle
+    # a design with an idle gear has the kinematics of a 1-PG design: its class says so
+    row_classes = [c for c in space.classes if any(m.idle_gears for m in c.members)]
+    assert all(min(2 - m.idle_gears for m in c.members) == 1 for c in row_classes)
+
+
+def test_flagged_rows_and_run_completes():
+    # a hard 10 s launch to 100 km/h: most designs fall short; the run still completes
+    t = np.arange(0, 41.0)
+    v = np.minimum(t * 2.8, 28.0)
+    cycle = DriveCycle("launch", t, v)
+    res = screen(make_screen_spec(1, either_mg_on_output=True), [cycle], top=3)
+    statuses = {r["status"] for r in res.rows}
+    assert "shortfall" in statuses
+    short = [r for r in res.rows if r["status"] == "shortfall"]
+    assert all(r["shortfall_s"] > 0 for r in short)
+    ranks = [r["rank"] for r in res.rows]
+    assert ranks == list(range(1, len(ranks) + 1))
+    ok_first = [r["status"] for r in res.rows]
+    assert ok_first == sorted(ok_first, key={"ok": 0, "shortfall": 1, "infeasible": 2}.get)
+
+
+def test_infeasible_design_is_a_row(short_cycle, monkeypatch):
+    import hevpg_modes.dp as dp
+    from hevpg_modes.errors import InfeasibleCycleError
+
+    real = dp.run_dp
+    calls = []
+
+    def fake(topology, cycle, *a, **kw):
+        calls.append(topology.name)
+        if len(calls) == 1:  # the first class evaluated cannot sustain its SoC
+            raise InfeasibleCycleError("the SoC constraints cannot be met")
+        return real(topology, cycle, *a, **kw)
+
+    monkeypatch.setattr(dp, "run_dp", fake)
+    res = screen(make_screen_spec(1, mg2_on_output=True), [short_cycle], top=3)
+    bad = [r for r in res.rows if r["status"] == "infeasible" and r["evaluated"]]
+    assert len(bad) == 1 and bad[0]["total_fuel_g"] is None
+    assert res.rows[bad[0]["rank"] - 1] is bad[0] and bad[0]["rank"] > 3
+    assert [r["status"] for r in res.top(3)] == ["ok"] * 3
+
+
+def test_resume_gives_identical_rows(tmp_path, short_cycle):
+    spec = make_screen_spec(1, mg2_on_output=True)
+    first = screen(spec, [short_cycle], top=4, out_dir=tmp_path)
+    store = next(tmp_path.glob(".screen-*"))
+    lines = (store / "classes.jsonl").read_text().splitlines()
+    # an interrupted run: only the first two evaluated classes were written, the last line torn
+    (store / "classes.jsonl").write_text("\n".join(lines[:2]) + "\n" + lines[2][:20])
+    second = screen(spec, [short_cycle], top=4, out_dir=tmp_path)
+    strip = [{k: v for k, v in r.items() if k != "time_per_mode_type_s"} for r in first.to_json()["rows"]]
+    assert [{k: v for k, v in r.items() if k != "time_per_mode_type_s"} for r in second.to_json()["rows"]] == strip
+
+
+def test_local_cluster_equals_process_pool(short_cycle):
+    distributed = pytest.importorskip("dask.distributed")
+    spec = make_screen_spec(1, mg2_on_output=True)
+    with ProcessPoolExecutor(2) as pool:
+        a = screen(spec, [short_cycle], top=4, executor=pool)
+    with distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1, dashboard_address=None) as cl:
+        with distributed.Client(cl) as client:
+            b = screen(spec, [short_cycle], top=4, client=client)
+    assert a.to_json()["rows"] == b.to_json()["rows"]
+
+
+def test_preset_1pg1_class_found_with_its_fuel(short_cycle):
+    from hevpg_modes.dp import run_dp
+
+    spec = make_screen_spec(1, mg2_on_output=True, disconnects=True)
+    res = screen(spec, [short_cycle], top=200)
+    preset = run_dp("1PG-1", short_cycle)
+    inertias = component_inertias()
+    want = {relation_key(m) for m in modes_for("1PG-1")}
+    hits = [i for i, r in enumerate(res.rows)
+            if {relation_key(m) for k in res.space.classes[r["_index"]].keys for m in key_modes(k, inertias, 3)} == want]
+    assert len(hits) == 1
+    row = res.rows[hits[0]]
+    assert row["status"] == "ok"
+    assert row["total_fuel_g"] == pytest.approx(preset.totals["total_fuel_g"], rel=1e-6)
+
+
+def test_cli_json(short_cycle, tmp_path, capsys):
+    from hevpg_modes.cli import main
+
+    path = tmp_path / "c.csv"
+    short_cycle.to_frame().to_csv(path, index=False)
+    code = main(["screen", "--pgs", "1", "--mg2-on-output", "--cycle", str(path), "--top", "3", "--json"])
+    assert code == 0
+    out = json.loads(capsys.readouterr().out)
+    assert set(out) == {"pgs", "max_clutches", "cycles", "designs", "design_classes", "distinct_modes", "dp_runs",
+                        "runtime_s", "rows"}
+    assert len(out["rows"]) == 3 and out["rows"][0]["rank"] == 1
+    assert set(out["rows"][0]) == {"rank", "design", "members", "n_pgs_effective", "idle_gears", "n_clutches", "status",
+                                   "total_fuel_g", "fuel_g_by_cycle", "shortfall_s", "missed_wheel_energy_kj", "gap_pct",
+                                   "topology"}
