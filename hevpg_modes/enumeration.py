@@ -41,6 +41,7 @@ from .layouts import (
     reachable_states,
 )
 from .modes import TYPE_SHORT, USEFUL
+from .request_size import check_request_size
 from .state_keys import classify_key, column_space_key, component_inertias, default_final_drive, key_class_cache, node_speed_rows
 
 if TYPE_CHECKING:
@@ -98,6 +99,7 @@ class EnumerationSpec:
     final_drive: str = field(default_factory=default_final_drive)
 
     def __post_init__(self):
+        check_request_size(self.n_pgs, self.links)
         check_layout_options(self.n_pgs, self.share, self.links)
         if not self.ratios:
             object.__setattr__(self, "ratios", tuple(default_ratios(self.n_pgs)))
@@ -148,6 +150,7 @@ def make_spec(
         ratio = [r.strip() for r in ratio.split(",") if r.strip()]
     elif ratio is not None and not isinstance(ratio, (list, tuple)):
         ratio = [ratio]
+    check_request_size(n_pgs, links)
     try:
         ratios = ratio_list(ratio, n_pgs) if isinstance(n_pgs, int) and n_pgs >= 1 else ()
     except (ValueError, ZeroDivisionError) as exc:

@@ -123,6 +123,8 @@ def to_rational(value: Any, what: str) -> sp.Rational:
         value = repr(value)
     try:
         rational = sp.Rational(value)
+    except ZeroDivisionError:
+        raise TopologyError(f"{what} must be a number, got {value!r} (a division by zero)") from None
     except (TypeError, ValueError, SyntaxError) as exc:
         raise TopologyError(f"{what} must be a number, got {value!r}") from exc
     if not rational.is_finite:
@@ -322,7 +324,8 @@ def default_inertias(final_drive: sp.Rational) -> dict[str, sp.Rational]:
 
 def _check_name(name: Any, what: str) -> str:
     if not isinstance(name, str) or not name.strip():
-        raise TopologyError(f"{what} must be a non-empty string, got {name!r}")
+        hint = f" (quote it: '{name}')" if isinstance(name, (int, float)) and not isinstance(name, bool) else ""
+        raise TopologyError(f"{what} must be a non-empty string, got {name!r}{hint}")
     if name.lower() == GROUND:
         raise TopologyError(f"{what} {name!r} is reserved for the housing")
     return name
@@ -444,8 +447,10 @@ def _parse_clutches(
         raise TopologyError("'clutches' must map clutch names to [node, node] or [node, ground]")
     clutches: dict[str, tuple[str, str]] = {}
     link_sets = {frozenset(link) for link in links}
-    for cname in sorted(clutch_data):
+    for cname in clutch_data:
+        # before sorting: a name YAML read as a number cannot be compared with the others
         _check_name(cname, "clutch name")
+    for cname in sorted(clutch_data):
         if "+" in cname:
             raise TopologyError(f"clutch name {cname!r} must not contain '+' (used to join clutch names)")
         if cname in check_node.nodes or cname in check_node.gear_names:

@@ -7,7 +7,7 @@ import argparse
 import pandas as pd
 
 from ..cycles import list_cycles, load_cycle
-from .common import print_json
+from .common import check_input_file, print_json
 
 __all__ = ["register", "run"]
 
@@ -47,6 +47,8 @@ def run(args: argparse.Namespace) -> int:
         Exit code (0).
     """
     names = args.cycles or list_cycles()
+    for name in args.cycles:
+        check_input_file(name, "CYCLE")
     rows = [load_cycle(name, unit=args.unit, resample=args.resample).summary() for name in names]
     if args.json:
         print_json({"cycles": rows})

@@ -3,17 +3,18 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import sys
-from concurrent.futures import ProcessPoolExecutor
 
 from ..designs import DesignRequest, parse_requirements
 from ..enumeration import make_spec, run_enumeration
-from ..errors import EnumerationError
+from ..errors import OptionError
 from ..layouts import candidate_name, unique_layouts
 from ..modes import MODE_TYPE_NAMES, TYPE_SHORT
 from ..outputs.enumeration import ResultWriter, save_designs
-from .common import Progress, log, print_json
+from ..run_control import OutputLock, make_pool, stop_on_signals, stop_pool
+from .common import Progress, check_out_dir, check_out_file, check_positive, log, print_json
 
 __all__ = ["register", "run"]
 
@@ -53,8 +54,9 @@ def register(subparsers) -> None:
     p.add_argument("--out", default=None, help="write one row per layout x useful state to a .csv or .parquet file (resumable)")
     p.add_argument("--table", action="store_true", help="print the mode classification table (fewest clutches per type)")
     p.add_argument("--reach", default=None, help="design filter: mode types to reach, e.g. 'ev,input-split,fixed-gear' or '4,3,2'")
-    p.add_argument("--design-clutches", type=int, default=3, help="with --reach: at most K clutches in the gearbox (default 3)")
-    p.add_argument("--designs-per-layout", type=int, default=1, help="with --reach: designs kept per layout (default 1)")
+    p.add_argument("--design-clutches", type=int, default=None,
+                   help="with --reach: at most K clutches in the gearbox (default 3)")
+    p.add_argument("--designs-per-layout", type=int, default=None, help="with --reach: designs kept per layout (default 1)")
     p.add_argument("--save-designs", default=None, help="with --reach: folder for the topology YAML files")
     p.add_argument(
         "--engine-off-modes",
@@ -64,6 +66,24 @@ def register(subparsers) -> None:
     p.add_argument("--workers", type=int, default=None, help="worker processes (default: all CPU cores)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.set_defaults(func=run)
+
+
+def _check_options(args: argparse.Namespace) -> None:
+    """Options that would do nothing, or a bad --out, refused before any work."""
+    if not args.reach:
+        for option, given in (("--design-clutches", args.design_clutches is not None),
+                              ("--designs-per-layout", args.designs_per_layout is not None),
+                              ("--save-designs", args.save_designs is not None),
+                              ("--engine-off-modes", args.engine_off_modes)):
+            if given:
+                raise OptionError(f"{option} applies only with --reach TYPES; add --reach or drop {option}")
+    check_positive(args.workers, "--workers")
+    check_positive(args.design_clutches, "--design-clutches", minimum=0)
+    check_positive(args.designs_per_layout, "--designs-per-layout")
+    if args.table and args.reach:
+        raise OptionError("--table and --reach print different things; give one of them")
+    check_out_file(args.out)
+    check_out_dir(args.save_designs, "--save-designs")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -88,35 +108,14 @@ def run(args: argparse.Namespace) -> int:
         max_dof=args.max_dof,
         max_clutches=args.max_clutches,
     )
+    _check_options(args)
     design = None
     if args.reach:
-        if args.design_clutches < 0:
-            raise EnumerationError(f"--design-clutches must be >= 0, got {args.design_clutches}")
-        design = DesignRequest(
-            parse_requirements(args.reach), args.design_clutches, max(1, args.designs_per_layout), args.engine_off_modes
-        )
-    elif args.save_designs:
-        raise EnumerationError("--save-designs needs --reach TYPES")
-    writer = ResultWriter(args.out, spec) if args.out else None
-    if writer is not None and writer.done:
-        log(f"resuming {args.out}: {len(writer.done)} layouts already done")
-    workers = args.workers or os.cpu_count() or 1
-    if workers < 1:
-        raise EnumerationError(f"--workers must be >= 1, got {args.workers}")
-    n_unique = len(unique_layouts(spec.n_pgs, spec.share, spec.links))
-    bar = Progress(n_unique, label=f"enumerate {spec.n_pgs} PG", enabled=not args.no_progress)
-    executor = ProcessPoolExecutor(max_workers=workers) if workers > 1 else None
-    try:
-        result = run_enumeration(spec, executor=executor, progress=bar.update, writer=writer, keep_rows=False, design=design)
-    except KeyboardInterrupt:
-        bar.close()
-        if writer is not None:
-            log(f"interrupted: {len(writer.done)} layouts saved in {writer.partial}; rerun the same command to resume")
-        raise
-    finally:
-        if executor is not None:
-            executor.shutdown(wait=True, cancel_futures=True)
-    bar.close()
+        clutches = 3 if args.design_clutches is None else args.design_clutches
+        design = DesignRequest(parse_requirements(args.reach), clutches, args.designs_per_layout or 1,
+                               args.engine_off_modes)
+    with OutputLock(args.out) if args.out else contextlib.nullcontext(), stop_on_signals():
+        result = _enumerate(spec, design, args)
     if design is not None:
         return _print_designs(result, design, args)
     if args.table:
@@ -132,6 +131,32 @@ def run(args: argparse.Namespace) -> int:
     else:
         _print_summary(result, summary, args)
     return 0
+
+
+def _enumerate(spec, design, args):
+    """The enumeration itself; an interrupt stops the workers at once and says what was kept."""
+    writer = ResultWriter(args.out, spec) if args.out else None
+    if writer is not None and writer.done:
+        log(f"resuming {args.out}: {len(writer.done)} layouts already done")
+    workers = args.workers or os.cpu_count() or 1
+    n_unique = len(unique_layouts(spec.n_pgs, spec.share, spec.links))
+    bar = Progress(n_unique, label=f"enumerate {spec.n_pgs} PG", enabled=not args.no_progress)
+    pool = make_pool(workers) if workers > 1 else None
+    try:
+        return run_enumeration(spec, executor=pool, progress=bar.update, writer=writer, keep_rows=False, design=design)
+    except KeyboardInterrupt:
+        stop_pool(pool)
+        pool = None
+        bar.close()
+        if writer is None:
+            raise KeyboardInterrupt("nothing was kept (no --out); give --out FILE to make the run resumable") from None
+        raise KeyboardInterrupt(
+            f"{len(writer.done)} of {n_unique} layouts kept in {str(writer.partial)!r}; "
+            "rerun the same command to resume"
+        ) from None
+    finally:
+        stop_pool(pool, wait=True)
+        bar.close()
 
 
 def _records(frame) -> list[dict]:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from ..components.params import load_powertrain
-from .common import log, out_dir, print_json
+from .common import check_input_file, check_out_dir, log, out_dir, print_json
 
 __all__ = ["register", "run"]
 
@@ -51,6 +51,10 @@ def run(args: argparse.Namespace) -> int:
     # Imported here so that other sub-commands do not pay for matplotlib.
     from ..plots.maps import write_component_plots
 
+    check_input_file(args.vehicle, "--vehicle")
+    for cycle in args.cycle or []:
+        check_input_file(cycle, "--cycle")
+    check_out_dir(args.out)
     powertrain = load_powertrain(args.vehicle)
     folder = out_dir(args.out)
     files = write_component_plots(powertrain, folder, cycles=args.cycle or ["us06"],

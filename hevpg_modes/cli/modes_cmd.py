@@ -8,8 +8,9 @@ import sympy as sp
 
 from ..classify import classify_topology
 from ..dynamics import a_star_static, kinematics, parse_state, state_dynamics
+from ..errors import OptionError
 from ..topology import load_topology, preset_names
-from .common import print_json
+from .common import check_input_file, print_json
 
 __all__ = ["register", "run"]
 
@@ -62,7 +63,11 @@ def run(args: argparse.Namespace) -> int:
                 print(name)
         return 0
     if not args.topology:
-        raise SystemExit("hevpg modes: error: give a TOPOLOGY (preset name or file), or --list")
+        raise OptionError("give a TOPOLOGY (preset name or file), or --list")
+    if not args.symbolic and (args.state or args.symbols):
+        option = "--state" if args.state else "--symbols"
+        raise OptionError(f"{option} applies only with --symbolic; add --symbolic or drop {option}")
+    check_input_file(args.topology, "TOPOLOGY")
     topology = load_topology(args.topology)
     if args.symbolic:
         return _print_symbolic(topology, args)

@@ -30,7 +30,9 @@ bundled in ``data/components/``.
 from __future__ import annotations
 
 import dataclasses
+import math
 import numbers
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -115,9 +117,25 @@ def _is_number(value) -> bool:
     return isinstance(value, numbers.Real) and not isinstance(value, bool)
 
 
+#: A decimal number in exponent notation without the sign YAML 1.1 needs (``1.45e7``, ``2E-3``).
+_EXPONENT_NUMBER = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+$")
+
+
+def _yaml_number(value):
+    """``1.45e7`` as a float: YAML 1.1 (PyYAML) reads exponent notation without a sign as a string."""
+    if isinstance(value, str) and _EXPONENT_NUMBER.match(value.strip()):
+        return float(value)
+    return value
+
+
 def _check_value(section: str, key: str, value):
     """Type-check one YAML value; return it converted for the dataclass."""
     where = f"{section}.{key}"
+    value = _yaml_number(value)
+    if isinstance(value, list):
+        value = [_yaml_number(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ComponentError(f"{where}: expected a finite number, got {value!r}")
     if value is None:
         if key in _NULLABLE_FIELDS:
             return None
@@ -215,8 +233,12 @@ def load_powertrain(path=None) -> Powertrain:
             path = bundled
     if not path.exists():
         raise FileNotFoundError(f"vehicle file not found: {path}")
+    if path.is_dir():
+        raise ComponentError(f"vehicle file {path} is a directory; give a YAML file")
     try:
-        document = yaml.safe_load(path.read_text())
+        document = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except UnicodeDecodeError as exc:
+        raise ComponentError(f"vehicle file {path} is not UTF-8 text (byte {exc.start}); save it as UTF-8") from None
     except yaml.YAMLError as exc:
         raise ComponentError(f"vehicle file {path}: not valid YAML: {exc}") from None
     if not isinstance(document, dict):
@@ -231,7 +253,7 @@ def load_powertrain(path=None) -> Powertrain:
             f"copy {default_vehicle_file().name} and edit it)"
         )
     folder = path.resolve().parent
-    initial_soc = document["initial_soc"]
+    initial_soc = _yaml_number(document["initial_soc"])
     if not _is_number(initial_soc):
         raise ComponentError(f"initial_soc: expected a number, got {initial_soc!r}")
     vehicle = _build("vehicle", document["vehicle"], {"vehicle": Vehicle}, None, folder)

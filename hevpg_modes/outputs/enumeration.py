@@ -64,8 +64,7 @@ class ResultWriter:
         self.spec_dict = spec.to_dict()
         self.done: dict[int, dict] = {}
         if self.partial.exists():
-            spec_file = self.partial / "spec.json"
-            old = json.loads(spec_file.read_text()) if spec_file.exists() else None
+            old = _read_spec(self.partial / "spec.json")
             if old != self.spec_dict:
                 raise EnumerationError(
                     f"{str(self.partial)!r} holds partial results of another request ({old}); "
@@ -83,6 +82,7 @@ class ResultWriter:
                     parts.add(rec["part"])
                 # rewrite the file without a truncated last line
                 done_file.write_text("".join(json.dumps(r) + "\n" for r in self.done.values()))
+            # parts not listed as done (and .tmp files of an interrupted write) are redone
             for p in self.partial.glob("part-*"):
                 if p.name not in parts:
                     p.unlink()
@@ -106,11 +106,16 @@ class ResultWriter:
         name = f"part-{self._next:05d}.{self.fmt}"
         self._next += 1
         tmp = self.partial / (name + ".tmp")
-        if self.fmt == "csv":
-            frame.to_csv(tmp, index=False)
-        else:
-            frame.to_parquet(tmp, index=False)
-        os.replace(tmp, self.partial / name)
+        try:
+            if self.fmt == "csv":
+                frame.to_csv(tmp, index=False)
+            else:
+                frame.to_parquet(tmp, index=False)
+            os.replace(tmp, self.partial / name)
+        except BaseException:
+            # interrupted mid-write: the chunk is not recorded as done, so it is redone on resume
+            tmp.unlink(missing_ok=True)
+            raise
         with open(self.partial / "done.jsonl", "a") as fh:
             for i, r in items:
                 rec = {"layout_id": i, "part": name, **r.to_record()}
@@ -123,22 +128,40 @@ class ResultWriter:
         """Concatenate the parts into the output file (layout order) and remove the partial folder."""
         parts = sorted({r["part"] for r in self.done.values()}, key=lambda p: min(i for i, r in self.done.items() if r["part"] == p))
         tmp = Path(str(self.path) + ".tmp")
-        if self.fmt == "csv":
-            with open(tmp, "w") as out:
-                out.write(",".join(ROW_COLUMNS) + "\n")
-                for p in parts:
-                    with open(self.partial / p) as fh:
-                        next(fh, None)
-                        shutil.copyfileobj(fh, out)
-        else:
-            import pandas as pd
+        try:
+            if self.fmt == "csv":
+                with open(tmp, "w") as out:
+                    out.write(",".join(ROW_COLUMNS) + "\n")
+                    for p in parts:
+                        with open(self.partial / p) as fh:
+                            next(fh, None)
+                            shutil.copyfileobj(fh, out)
+            else:
+                import pandas as pd
 
-            frames = [pd.read_parquet(self.partial / p) for p in parts]
-            frame = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=ROW_COLUMNS)
-            frame.to_parquet(tmp, index=False)
-        os.replace(tmp, self.path)
+                frames = [pd.read_parquet(self.partial / p) for p in parts]
+                frame = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=ROW_COLUMNS)
+                frame.to_parquet(tmp, index=False)
+            os.replace(tmp, self.path)
+        except BaseException:
+            # the parts stay in the partial folder: rerunning the command writes the file again
+            tmp.unlink(missing_ok=True)
+            raise
         shutil.rmtree(self.partial)
         return self.path
+
+
+def _read_spec(spec_file: Path) -> dict | None:
+    """The request stored in a partial folder; a damaged file is a clean error, not a traceback."""
+    if not spec_file.exists():
+        return None
+    try:
+        return json.loads(spec_file.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise EnumerationError(
+            f"{str(spec_file)!r} is damaged ({exc}); delete the folder {str(spec_file.parent)!r} "
+            "to start the enumeration again"
+        ) from None
 
 
 def save_designs(designs: Sequence[Design], folder: str | Path) -> list[Path]:
