@@ -135,7 +135,9 @@ def _solve_slice(ca, problem, allowed, rows, weights, controls, soc0, relaxation
     updated = [c.copy() for c in controls]
     for m, c in enumerate(ctrl):
         updated[m][rows] = c
-    final = _slice_data(problem, fixed, rows, fixed.astype(float), updated, soc0, problem.soc_final, "none",
+    fixed_all = np.zeros_like(allowed)
+    fixed_all[rows] = fixed
+    final = _slice_data(problem, fixed_all, rows, fixed_all.astype(float), updated, soc0, problem.soc_final, "none",
                         previous if problem.shift_penalty else None)
     (ctrl, _, _), final_records = _solve_stages(ca, final, (0.0,), ipopt_options)
     fractional = float(np.mean(np.max(np.where(allowed[rows], relaxed_w, 0.0), axis=1)[multi] < 0.99)) \

@@ -1,0 +1,96 @@
+"""``hevpg nlp``: the thesis's solver route -- a relaxed-integer NLP of the DP's problem, solved locally by Ipopt."""
+
+from __future__ import annotations
+
+import argparse
+
+from .common import log, out_dir, print_json, print_key_values
+
+__all__ = ["register", "run"]
+
+_TABLE_KEYS = ("engine_fuel_g", "equivalent_fuel_g", "total_fuel_g", "objective", "soc_initial", "soc_final",
+               "mode_shifts", "engine_starts", "shortfall_steps", "runtime_s")
+
+
+def register(subparsers) -> None:
+    """Add the ``hevpg nlp`` parser to ``subparsers``.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The sub-command collection of the ``hevpg`` parser.
+    """
+    p = subparsers.add_parser(
+        "nlp",
+        help="locally optimal mode choice and torque split by a relaxed-integer NLP (CasADi/Ipopt)",
+        description="The DP's problem with continuous controls and relaxed mode weights, solved locally "
+        "by Ipopt in slices (see docs/nlp.md); needs the optional extra: pip install \".[nlp]\".",
+    )
+    p.add_argument("--topology", required=True, help="preset name (see `hevpg modes --list`) or a YAML/JSON file")
+    p.add_argument("--cycle", default="us06", help="bundled cycle name or CSV file (default: us06)")
+    p.add_argument("--vehicle", default=None, metavar="FILE", help="vehicle YAML file (default: thesis vehicle)")
+    p.add_argument("--soc-final", default="sustain", choices=("sustain", "free", "thesis"),
+                   help="objective and final-SoC treatment, as for `hevpg dp`")
+    p.add_argument("--slices", type=int, default=300, metavar="S",
+                   help="slice length [s], SoC carried over (default 300, as the thesis); 0: the whole cycle")
+    p.add_argument("--init", default="dp", choices=("dp", "rule", "zero"),
+                   help="initial guess: the DP's schedule, the thermostat rule's modes, or equal mode weights")
+    p.add_argument("--relaxation", default="penalty", choices=("penalty", "scholtes", "none"),
+                   help="mode-choice relaxation: complementarity penalty homotopy (default), Scholtes-type "
+                   "constraint homotopy, or plain convexification; then rounding and a fixed-mode solve")
+    p.add_argument("--grid", default="default", choices=("coarse", "default", "fine"),
+                   help="DP grid that decides the admissible modes and the initial points")
+    p.add_argument("--max-iter", type=int, default=3000, metavar="N", help="Ipopt iteration limit per solve")
+    p.add_argument("--json", action="store_true", help="print the totals as JSON on stdout")
+    p.add_argument("--out", default=None, metavar="DIR", help="write the per-step CSV and the totals JSON into DIR")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``hevpg nlp``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments.
+
+    Returns
+    -------
+    int
+        Exit code (0).
+    """
+    from ..components.params import load_powertrain
+    from ..cycles import load_cycle
+    from ..nlp import require_casadi, run_nlp
+    from ..topology import load_topology
+
+    require_casadi()
+    topology = load_topology(args.topology)
+    cycle = load_cycle(args.cycle)
+    powertrain = load_powertrain(args.vehicle)
+    log(f"hevpg nlp: {topology.name} on {cycle.name}, {args.soc_final}, slices {args.slices} s, init {args.init}, "
+        f"relaxation {args.relaxation} ...")
+    result = run_nlp(topology, cycle, powertrain, soc_final=args.soc_final, slices=args.slices, init=args.init,
+                     relaxation=args.relaxation, grid=args.grid, ipopt_options={"max_iter": args.max_iter})
+    totals = result.totals
+    folder = out_dir(args.out)
+    if folder is not None:
+        from ..outputs.dp import write_dp_outputs
+
+        stem = f"nlp_{topology.name}_{totals['cycle']}_{args.soc_final}_{args.init}"
+        for path in write_dp_outputs(result, folder, powertrain, stem, plots=False):
+            log(f"wrote {path}")
+    if args.json:
+        print_json(totals)
+        return 0
+    print(f"{topology.name} on {totals['cycle']} ({args.soc_final}, NLP from {args.init}, {args.relaxation}, "
+          f"slices {args.slices} s): {totals['distance_km']:.2f} km")
+    print_key_values(totals, _TABLE_KEYS, width=24)
+    if "dp" in totals:
+        dp = totals["dp"]
+        print(f"  {'DP objective':<24}{dp['objective']:.6g}  (certified lower bound {dp['lower_bound']})")
+    print("  modes used              " + ", ".join(totals["operating_modes_used"]))
+    for s in totals["solver"]["slices"]:
+        print(f"  slice t = {s['start_s']:5.0f} s  {s['steps']:4d} steps  {s['status']:<28} "
+              f"{s['iterations']:5d} iterations  {s['time_s']:7.1f} s")
+    return 0
