@@ -43,9 +43,6 @@ __all__ = [
     "candidate_count_formula",
     "reachable_states",
     "ratio_list",
-    "disconnect_shafts",
-    "disconnect_candidates",
-    "element_name",
 ]
 
 ROLES = ("S", "R", "C")
@@ -157,7 +154,7 @@ class Layout:
         ratios: Sequence | None = None,
         name: str | None = None,
         final_drive=None,
-        detached: Sequence[int] = (),
+        detached: Sequence[tuple[int, str]] = (),
     ) -> Topology:
         """The :class:`Topology` of this layout with the given clutch candidates.
 
@@ -165,16 +162,15 @@ class Layout:
         ----------
         clutches : sequence of (int, int)
             Clutch candidates, named as in :func:`candidate_name` (``S1-R2``, ``C1-gnd``);
-            with disconnects, elements of :func:`disconnect_shafts` (``3 n + 1 + j``) too.
+            element ``3 n + 1 + j`` is the standalone shaft ``detached[j]``.
         ratios : sequence, optional
             Ring-to-sun ratio of each PG (default :func:`default_ratios`).
         name : str, optional
             Topology name (default :attr:`name`).
         final_drive : str or number, optional
             Final-drive ratio [-] (default: the bundled vehicle file's).
-        detached : sequence of int
-            Home nodes whose components sit on their own standalone shaft
-            (:func:`disconnect_shafts`), joined to the node only by a clutch.
+        detached : sequence of (int, str)
+            Home node and name of each standalone shaft carrying that node's components (disconnect clutches).
 
         Returns
         -------
@@ -183,30 +179,25 @@ class Layout:
         final_drive = default_final_drive() if final_drive is None else final_drive
         ratios = ratio_list(ratios, self.n_pgs)
         n = self.n_pgs
-        shafts = disconnect_shafts(self)
-        shaft_of = {home: 3 * n + 1 + j for j, (home, _) in enumerate(shafts)}
+        shaft_of = {home: 3 * n + 1 + j for j, (home, _) in enumerate(detached)}
 
         def topo_node(i: int) -> str:
-            return "ground" if i == 3 * n else node_name(i) if i < 3 * n else shafts[i - 3 * n - 1][1]
-
+            return "ground" if i == 3 * n else node_name(i) if i < 3 * n else detached[i - 3 * n - 1][1]
         def comp_node(node: int) -> str:
-            return topo_node(shaft_of[node]) if node in detached else node_name(node)
+            return topo_node(shaft_of[node]) if node in shaft_of else node_name(node)
+        def clutch_name(c) -> str:
+            return f"{node_short(c[0])}-{detached[c[1] - 3 * n - 1][1]}" if c[1] > 3 * n else candidate_name(c, n)
 
         data = {
             "name": name or self.name,
             "gears": [{"name": f"PG{p + 1}", "ring_to_sun": _ratio_value(ratios[p])} for p in range(n)],
-            "components": {
-                "engine": comp_node(self.engine),
-                "mg1": comp_node(self.mg1),
-                "mg2": comp_node(self.mg2),
-                "output": comp_node(self.output),
-            },
+            "components": {c: comp_node(getattr(self, c)) for c in ("engine", "mg1", "mg2", "output")},
             "links": [[node_name(a), node_name(b)] for a, b in self.links],
-            "clutches": {element_name(c, n, shafts): [topo_node(c[0]), topo_node(c[1])] for c in clutches},
+            "clutches": {clutch_name(c): [topo_node(c[0]), topo_node(c[1])] for c in clutches},
             "final_drive": final_drive,
         }
         if detached:
-            data["shafts"] = [shafts[shaft_of[h] - 3 * n - 1][1] for h in sorted(detached, key=shaft_of.get)]
+            data["shafts"] = [nm for _, nm in detached]
         return make_topology(data)
 
 
@@ -657,78 +648,3 @@ def reachable_states(
         out.extend((lab, found[lab]) for lab in level)
     return out
 
-
-# ---------------------------------------------------------------------------
-# disconnect clutches (a component on its own shaft, joined to its node by a clutch)
-# ---------------------------------------------------------------------------
-
-
-def disconnect_shafts(layout: Layout) -> tuple[tuple[int, str], ...]:
-    """The standalone shafts a disconnect clutch can put components on.
-
-    One per node carrying components (output, engine, mg1, mg2 order): every
-    component of that node moves to the shaft together (with MG2 on the
-    output, output and MG2 share it, as in the thesis's 1PG-1).  Shaft ``j``
-    is element ``3 n + 1 + j`` of a partition (after ground, ``3 n``).
-
-    Parameters
-    ----------
-    layout : Layout
-
-    Returns
-    -------
-    tuple of (int, str)
-        Home node and shaft name (``OUT``, ``ENG``, ``MG1``, ``MG2``: its first component).
-    """
-    names = ("OUT", "ENG", "MG1", "MG2")
-    out, seen = [], set()
-    for node, nm in zip(layout.components, names):
-        if node not in seen:
-            seen.add(node)
-            out.append((node, nm))
-    return tuple(out)
-
-
-def disconnect_candidates(layout: Layout) -> tuple[tuple[int, int], ...]:
-    """Clutches the disconnect option adds to :func:`clutch_candidates`.
-
-    The disconnect clutch of each shaft of :func:`disconnect_shafts` (home
-    node, shaft element), then the brake on the output's home node, which
-    :func:`clutch_candidates` drops (it would hold the vehicle) but which is
-    a real brake once the output is disconnected from that node.
-
-    Parameters
-    ----------
-    layout : Layout
-
-    Returns
-    -------
-    tuple of (int, int)
-    """
-    n = layout.n_pgs
-    shafts = disconnect_shafts(layout)
-    out = [(home, 3 * n + 1 + j) for j, (home, _) in enumerate(shafts)]
-    base = layout.base_labels()
-    home_out = min(i for i in range(3 * n) if base[i] == base[layout.output])
-    out.append((home_out, 3 * n))
-    return tuple(out)
-
-
-def element_name(candidate: tuple[int, int], n_pgs: int, shafts: Sequence[tuple[int, str]] = ()) -> str:
-    """:func:`candidate_name`, and ``R1-OUT`` for a disconnect clutch to shaft ``OUT``.
-
-    Parameters
-    ----------
-    candidate : (int, int)
-    n_pgs : int
-    shafts : sequence of (int, str)
-        :func:`disconnect_shafts` of the layout.
-
-    Returns
-    -------
-    str
-    """
-    a, b = candidate
-    if b > 3 * n_pgs:
-        return f"{node_short(a)}-{shafts[b - 3 * n_pgs - 1][1]}"
-    return candidate_name(candidate, n_pgs)

@@ -17,6 +17,7 @@ really one with fewer gears.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import lru_cache
 from itertools import combinations
@@ -25,19 +26,85 @@ from ..designs import parse_requirements
 from ..enumeration import EnumerationSpec, make_spec
 from ..errors import EnumerationError
 from ..exact_linalg import nullspace
-from ..layouts import (
-    Layout,
-    clutch_candidates,
-    disconnect_candidates,
-    disconnect_shafts,
-    element_name,
-    join,
-    unique_layouts,
-)
+from ..layouts import Layout, candidate_name, clutch_candidates, join, node_short, unique_layouts
 from ..modes import USEFUL
 from ..state_keys import classify_key, column_space_key, component_inertias
 
-__all__ = ["ScreenSpec", "make_screen_spec", "DesignRecord", "DesignClass", "DesignSpace", "build_space"]
+__all__ = ["disconnect_shafts", "disconnect_candidates", "element_name", "ScreenSpec", "make_screen_spec", "DesignRecord", "DesignClass", "DesignSpace", "build_space"]
+
+
+# --- disconnect clutches (a component on its own shaft, joined to its node by a clutch)
+
+
+def disconnect_shafts(layout: Layout) -> tuple[tuple[int, str], ...]:
+    """The standalone shafts a disconnect clutch can put components on.
+
+    One per node carrying components (output, engine, mg1, mg2 order): every
+    component of that node moves to the shaft together (with MG2 on the
+    output, output and MG2 share it, as in the thesis's 1PG-1).  Shaft ``j``
+    is element ``3 n + 1 + j`` of a partition (after ground, ``3 n``).
+
+    Parameters
+    ----------
+    layout : Layout
+
+    Returns
+    -------
+    tuple of (int, str)
+        Home node and shaft name (``OUT``, ``ENG``, ``MG1``, ``MG2``: its first component).
+    """
+    names = ("OUT", "ENG", "MG1", "MG2")
+    out, seen = [], set()
+    for node, nm in zip(layout.components, names):
+        if node not in seen:
+            seen.add(node)
+            out.append((node, nm))
+    return tuple(out)
+
+
+def disconnect_candidates(layout: Layout) -> tuple[tuple[int, int], ...]:
+    """Clutches the disconnect option adds to :func:`clutch_candidates`.
+
+    The disconnect clutch of each shaft of :func:`disconnect_shafts` (home
+    node, shaft element), then the brake on the output's home node, which
+    :func:`clutch_candidates` drops (it would hold the vehicle) but which is
+    a real brake once the output is disconnected from that node.
+
+    Parameters
+    ----------
+    layout : Layout
+
+    Returns
+    -------
+    tuple of (int, int)
+    """
+    n = layout.n_pgs
+    shafts = disconnect_shafts(layout)
+    out = [(home, 3 * n + 1 + j) for j, (home, _) in enumerate(shafts)]
+    base = layout.base_labels()
+    home_out = min(i for i in range(3 * n) if base[i] == base[layout.output])
+    out.append((home_out, 3 * n))
+    return tuple(out)
+
+
+def element_name(candidate: tuple[int, int], n_pgs: int, shafts: Sequence[tuple[int, str]] = ()) -> str:
+    """:func:`candidate_name`, and ``R1-OUT`` for a disconnect clutch to shaft ``OUT``.
+
+    Parameters
+    ----------
+    candidate : (int, int)
+    n_pgs : int
+    shafts : sequence of (int, str)
+        :func:`disconnect_shafts` of the layout.
+
+    Returns
+    -------
+    str
+    """
+    a, b = candidate
+    if b > 3 * n_pgs:
+        return f"{node_short(a)}-{shafts[b - 3 * n_pgs - 1][1]}"
+    return candidate_name(candidate, n_pgs)
 
 
 @dataclass(frozen=True)
@@ -144,7 +211,12 @@ class DesignRecord:
         -------
         Topology
         """
-        return self.layout.to_topology(self.clutches, ratios, name=name, detached=self.detached)
+        n = self.layout.n_pgs
+        shafts = disconnect_shafts(self.layout)
+        used = [j for j, (home, _) in enumerate(shafts) if home in self.detached]
+        new = {3 * n + 1 + j: 3 * n + 1 + p for p, j in enumerate(used)}
+        clutches = [(a, new.get(b, b)) for a, b in self.clutches]
+        return self.layout.to_topology(clutches, ratios, name=name, detached=[shafts[j] for j in used])
 
 
 @dataclass
