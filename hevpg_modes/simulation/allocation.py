@@ -41,6 +41,8 @@ class _Allocator:
                       "mg2": inertias["mg2"] * config.relaxed_row_weight,
                       "slip": inertias["engine"] * config.slip_row_weight,
                       "slip_fine": inertias["engine"] * config.speed_row_weight}
+        #: weight of the output row when driving, braking and held at rest
+        self.out_weight = {"drive": 1.0, "brake": config.braking_row_weight, "hold": config.hold_row_weight}
 
     def rows(self, state: GearState, sync: tuple, want_engine: bool, want_mgs: bool, critical: str,
              braking: str = "drive", fine_sync: bool = False):
@@ -66,7 +68,7 @@ class _Allocator:
             if np.any(np.abs(srow) > 1e-12):
                 add("slip:" + clutch, srow, lambda st, r=srow: slip_scale * (r @ st.Phi))
         J_veh = self.gb.vehicle_inertia_kg_m2
-        out_w = {"drive": 1.0, "brake": self.cfg.braking_row_weight, "hold": self.cfg.hold_row_weight}[braking]
+        out_w = self.out_weight[braking]
         if braking == "brake":
             # braking: the row is the vehicle's deceleration, J_veh ω̇_out = demand - road load, and the
             # friction brake (the output column) is an unknown too; regeneration is preferred (§5)
@@ -160,7 +162,7 @@ class _Allocator:
             L = HW.T @ np.linalg.pinv(HW @ H.T, rcond=1e-10)
         else:
             L = np.zeros((0, R.shape[0]))
-        hit = (np.array(u, dtype=int), np.array(fixed, dtype=int), H, F, L)
+        hit = (np.array(u, dtype=int), np.array(fixed, dtype=int), H, F, L, tuple(u))
         self.solve_cache[skey] = hit
         return hit
 
@@ -176,19 +178,23 @@ def _box_lsq(alloc, key, R, b, T, u0, unknowns, lo, hi):
     bound as a greedy clip can.
     """
     T = np.array(T, dtype=float)
+    solve_cache = alloc.solve_cache
 
     def solve(free, fixed):
         Tv = T.copy()
         for i, v in fixed.items():
             Tv[i] = v
-        uidx, fidx, H, F, L = alloc.solver(key, R, tuple(free))
-        if len(uidx):
-            u0v = np.array([min(max(u0[i], lo[i]), hi[i]) for i in uidx])
+        free = tuple(free)
+        hit = solve_cache.get((key, free))
+        uidx, fidx, H, F, L, u_list = hit if hit is not None else alloc.solver(key, R, free)
+        if u_list:
+            u0v = np.array([min(max(u0[i], lo[i]), hi[i]) for i in u_list])
             Tv[uidx] = u0v + L @ (b - F @ Tv[fidx] - H @ u0v)
         return Tv
 
     Tv = solve(unknowns, {})
-    if all(lo[i] - 1e-9 <= Tv[i] <= hi[i] + 1e-9 for i in unknowns):
+    Tl = Tv.tolist()
+    if all(lo[i] - 1e-9 <= Tl[i] <= hi[i] + 1e-9 for i in unknowns):
         return Tv, False
     # Fast path: fix the worst violator at its bound, re-solve, repeat; accept the result when it is
     # feasible and every fixed torque sits at the bound its gradient pushes it to (KKT).
@@ -225,7 +231,7 @@ def _box_lsq(alloc, key, R, b, T, u0, unknowns, lo, hi):
 
 
 
-@dataclass
+@dataclass(slots=True)
 class Allocation:
     """Torques of one step and what they deliver.
 
@@ -241,6 +247,8 @@ class Allocation:
         An actuator sits at a bound (the engine-speed integrator then holds).
     stopped : bool
         The brakes hold the vehicle at rest.
+    torque_list : list of float [N m]
+        ``torques`` as Python floats (for the per-step records).
     """
 
     torques: np.ndarray
@@ -248,6 +256,7 @@ class Allocation:
     brake_nm: float
     saturated: bool
     stopped: bool
+    torque_list: list
 
 
 def _row_targets(alloc: _Allocator, names, state: GearState, xi, sp, out_target: float, a_eng: float,
@@ -318,9 +327,12 @@ def allocate(alloc: _Allocator, state: GearState, xi: np.ndarray, sp, syncing: t
     # output row: driving, braking (friction brakes take what regeneration does not), or held
     # at rest by the brakes (any torque is held: synchronisations may use the MGs freely)
     braking = "hold" if stopped else ("brake" if t_pt < 0.0 else "drive")
-    out_scale = {"drive": 1.0, "brake": cfg.braking_row_weight, "hold": cfg.hold_row_weight}[braking]
-    names, Rm, mg_idx, engine_needed, helper, main_rows, main_names = alloc.rows(
-        state, syncing, control_engine, want_mgs, critical, braking, fine_sync)
+    out_scale = alloc.out_weight[braking]
+    key = (state.clutches, syncing, control_engine, want_mgs, critical, braking, fine_sync)
+    hit = alloc.row_cache.get(key)
+    if hit is None:
+        hit = alloc.rows(state, syncing, control_engine, want_mgs, critical, braking, fine_sync)
+    names, Rm, mg_idx, engine_needed, helper, main_rows, main_names = hit
     t_e, t_e_max = engine.torque_nm, engine.max_torque_nm
     T = [-t_road, t_e, 0.0, 0.0]
     bounds_lo = [0.0, 0.0, -mg_bounds[0], -mg_bounds[1]]
@@ -338,7 +350,6 @@ def allocate(alloc: _Allocator, state: GearState, xi: np.ndarray, sp, syncing: t
         for j, i in enumerate(h_idx):
             T[i] = min(max(float(th[j]), bounds_lo[i]), bounds_hi[i])
     brake = 0.0
-    key = (state.clutches, syncing, control_engine, want_mgs, critical, braking, fine_sync)
     b = b[main_rows]
     if braking == "brake":
         # The friction brake can always meet the deceleration row, so that row is an equality:
@@ -364,4 +375,5 @@ def allocate(alloc: _Allocator, state: GearState, xi: np.ndarray, sp, syncing: t
     delivered = float(alloc.gb.vehicle_inertia_kg_m2 * (state.A_star[OUT] @ Tvec) - Tvec[OUT])
     if stopped:
         brake = min(t_dem, 0.0)
-    return Allocation(np.array(Tvec.tolist()), delivered, brake, saturated, stopped)
+    torque_list = Tvec.tolist()
+    return Allocation(np.array(torque_list), delivered, brake, saturated, stopped, torque_list)

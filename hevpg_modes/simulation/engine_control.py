@@ -32,7 +32,7 @@ def _interp(table, x: float) -> float:
     return values[i] + r * (values[i + 1] - values[i])
 
 
-@dataclass
+@dataclass(slots=True)
 class EngineCommand:
     """What the engine controller asks of one step.
 

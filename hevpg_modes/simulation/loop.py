@@ -78,37 +78,42 @@ def simulate(topology, cycle, policy: Policy, powertrain=None, config: SimConfig
     driver, engine = Driver(veh, cfg), EngineControl(pt.engine, cfg, ref.t0)
     recorder = Recorder(ref.n_steps, pt, dt)
     steps_per_chunk = max(1, int(round(cfg.soc_update_s / dt)))
-    for k in range(ref.n_steps):
-        t, v_ref = ref.time_s[k], ref.speed_m_s[k]
+    # the loop runs once per 10 ms: what it reads at every step is bound to locals
+    mg1, mg2, r_wheel, i_fd = pt.mg1, pt.mg2, veh.tyre_radius_m, veh.final_drive_ratio
+    road_force, record, speeds_ok = ref.road_load.force, recorder.record, supervisor.speeds_ok
+    for k, (t, v_ref, a_ref, f_road_ref, seg) in enumerate(
+            zip(ref.time_s, ref.speed_m_s, ref.accel_m_s2, ref.road_load_n, ref.segment)):
         speeds = sim.speeds()
-        t_dem = driver.demand(v_ref, ref.accel_m_s2[k], ref.road_load_n[k], speeds[0] * w_to_v)
-        req = supervisor.request(k, t, speeds[0] * w_to_v, t_dem, recorder.soc, speeds, clutches)
-        req_state = modes[req][0]
-        running = modes[req][1] and engine.running(speeds[1]) and not sim.gear.locked[ENG]
-        clutches.request(t, req_state, running, lambda st, w_out=speeds[0]: supervisor.speeds_ok(st, w_out))
+        v = speeds[0] * w_to_v
+        t_dem = driver.demand(v_ref, a_ref, f_road_ref, v)
+        req = supervisor.request(k, t, v, t_dem, recorder.soc, speeds, clutches)
+        req_state, req_on = modes[req]
+        if req_state is not clutches.target:
+            running = req_on and engine.running(speeds[1]) and not sim.gear.locked[ENG]
+            clutches.request(t, req_state, running, lambda st, w_out=speeds[0]: speeds_ok(st, w_out))
         if req_state is clutches.target:
             supervisor.mode_idx = req
         if clutches.syncing:
             clutches.synchronise(t)
             speeds = sim.speeds()  # a lock may have changed the state: the speeds in its coordinates
+            v = speeds[0] * w_to_v
         state, xi, sp = sim.gear, sim.xi, supervisor.setpoint
         # during synchronisation mode_idx is already the target's: an engine that the target stops
         # is cut at once, one that it keeps running stays fuelled
         command = engine.step(t, sp, state, supervisor.engine_on and not state.locked[ENG], speeds[1])
-        v = speeds[0] * w_to_v
-        t_road = ref.road_load.force(v, ref.segment[k]) * veh.tyre_radius_m / veh.final_drive_ratio
+        t_road = road_force(v, seg) * r_wheel / i_fd
         fine_sync = clutches.fine_approach(speeds[1], engine.w_max)
         a = allocate(alloc, state, xi, sp, clutches.syncing, fine_sync, command, t_dem, t_road, speeds,
-                     (_mg_bound(pt.mg1, speeds[2]), _mg_bound(pt.mg2, speeds[3])))
+                     (_mg_bound(mg1, speeds[2]), _mg_bound(mg2, speeds[3])))
         shortfall = max(t_dem - a.delivered_nm - a.brake_nm, 0.0) if not a.stopped else 0.0
         xi_new, w_new, hold, engine_hold, stop_torque = integrate_step(state, xi, a.torques, dt, a.stopped)
         engine.update(command, a.saturated)
         driver.update(a.delivered_nm, a.brake_nm, a.stopped)
-        recorder.record(k, t, v_ref, v, driver.force_cmd_n, t_dem, a, shortfall, t_road, command.fuelled, speeds,
-                        state.label, req_state.label, bool(clutches.syncing), w_new, hold, engine_hold,
-                        stop_torque)
+        record(t, v_ref, v, driver.force_cmd_n, t_dem, a, shortfall, t_road, command.fuelled, speeds, state.label,
+               req_state.label, bool(clutches.syncing), w_new.tolist(), hold, engine_hold, stop_torque)
         sim.xi = xi_new
-        if not np.all(np.isfinite(xi_new)) or abs(float(xi_new @ xi_new)) > 1e12:
+        # |ξ|² is NaN or infinite whenever a speed is: one test for divergence and non-finite speeds
+        if not float(xi_new @ xi_new) <= 1e12:
             raise SimulationError(f"simulation diverged at t = {t:.2f} s in clutch state {state.label}")
         if (k + 1) % steps_per_chunk == 0:
             recorder.finish_chunk(k + 1)

@@ -34,6 +34,10 @@ def _mg_electrical(mg, speed, torque):
 class Recorder:
     """Arrays of one run, one entry per step, and the SoC they imply.
 
+    A step is kept as one tuple (a list append is far cheaper than one numpy
+    item assignment per quantity); the tuples of a block become columns of
+    :attr:`rec` when the block's SoC is evaluated.
+
     Parameters
     ----------
     n_steps : int
@@ -44,7 +48,10 @@ class Recorder:
 
     def __init__(self, n_steps: int, powertrain, dt_s: float):
         self.n_steps = n_steps
-        self.rec = {c: np.zeros(n_steps) for c in RECORD_COLUMNS}
+        # one C-ordered table, so that every column of ``rec`` is a contiguous array
+        self._table = np.zeros((len(RECORD_COLUMNS), n_steps))
+        self.rec = dict(zip(RECORD_COLUMNS, self._table))
+        self._rows: list[tuple] = []
         self.mgs = (powertrain.mg1, powertrain.mg2)
         self.battery = powertrain.battery
         self.dt = dt_s
@@ -66,9 +73,11 @@ class Recorder:
         -------
         int
         """
-        if label not in self.state_codes:
-            self.state_codes[label] = len(self.state_codes)
-        return self.state_codes[label]
+        codes = self.state_codes
+        c = codes.get(label)
+        if c is None:
+            c = codes[label] = len(codes)
+        return c
 
     def finish_chunk(self, end: int) -> None:
         """Battery power and SoC of the steps recorded since the last call, up to ``end``.
@@ -82,6 +91,9 @@ class Recorder:
             return
         rec = self.rec
         sl = slice(self.chunk_start, end)
+        if self._rows:
+            self._table[:, sl] = np.array(self._rows, dtype=float).T
+            self._rows = []
         p = np.zeros(end - self.chunk_start)
         for mg, wc, tc, we in ((self.mgs[0], "mg1_speed_rad_s", "mg1_torque_nm", "w_1_end"),
                                (self.mgs[1], "mg2_speed_rad_s", "mg2_torque_nm", "w_2_end")):
@@ -93,16 +105,16 @@ class Recorder:
         self.soc = float(self.soc + dsoc.sum())
         self.chunk_start = end
 
-    def record(self, k: int, t: float, v_ref: float, v: float, force_cmd_n: float, t_dem: float, alloc,
+    def record(self, t: float, v_ref: float, v: float, force_cmd_n: float, t_dem: float, alloc,
                shortfall: float, t_road: float, fuelled: bool, speeds: tuple, state_label: str,
                request_label: str, synchronising: bool, w_end, hold_j: float, engine_hold_j: float,
                engine_stop_torque_nm: float) -> None:
-        """Store step ``k`` (speeds at its start, torques over it, ``w_end`` at its end).
+        """Store the next step (speeds at its start, torques over it, ``w_end`` at its end).
+
+        Steps are stored in order; :meth:`finish_chunk` writes them to :attr:`rec`.
 
         Parameters
         ----------
-        k : int
-            Step index.
         t : float [s]
             Time at the step's start.
         v_ref, v : float [m/s]
@@ -125,33 +137,24 @@ class Recorder:
             Clutch state held and clutch state requested.
         synchronising : bool
             A synchronisation is under way.
-        w_end : ndarray [rad/s]
+        w_end : sequence of float [rad/s]
             Output, engine, MG1 and MG2 speeds at the step's end.
         hold_j, engine_hold_j : float [J]
             Energy taken by holding a node at rest (the engine's separately).
         engine_stop_torque_nm : float [N m]
             Torque used to stop the engine.
         """
-        R = self.rec
-        T = alloc.torques
-        R["time_s"][k] = t
-        R["ref_speed_m_s"][k] = v_ref
-        R["speed_m_s"][k] = v
-        R["wheel_force_demand_n"][k] = force_cmd_n
-        R["output_torque_demand_nm"][k] = t_dem
-        R["output_torque_nm"][k] = alloc.delivered_nm if not alloc.stopped else 0.0
-        R["brake_torque_nm"][k] = alloc.brake_nm
-        R["shortfall_nm"][k] = shortfall
-        R["road_load_torque_nm"][k] = t_road
-        R["engine_on"][k] = fuelled
-        R["output_speed_rad_s"][k], R["engine_speed_rad_s"][k], R["mg1_speed_rad_s"][k], \
-            R["mg2_speed_rad_s"][k] = speeds
-        R["ext_torque_nm"][k], R["engine_torque_nm"][k], R["mg1_torque_nm"][k], R["mg2_torque_nm"][k] = T
-        R["state_code"][k] = self.code(state_label)
-        R["request_code"][k] = self.code(request_label)
-        R["synchronising"][k] = synchronising
-        R["w_out_end"][k], R["w_e_end"][k], R["w_1_end"][k], R["w_2_end"][k] = w_end
-        R["hold_loss_j"][k] = hold_j
-        R["engine_hold_loss_j"][k] = engine_hold_j
-        R["engine_stop_torque_nm"][k] = engine_stop_torque_nm
-        R["soc_seen"][k] = self.soc
+        t_ext, t_e, t_1, t_2 = alloc.torque_list
+        w_out, w_e, w_1, w_2 = speeds
+        codes = self.state_codes
+        state_code = codes.get(state_label)
+        if state_code is None:
+            state_code = self.code(state_label)
+        request_code = codes.get(request_label)
+        if request_code is None:
+            request_code = self.code(request_label)
+        # in the order of RECORD_COLUMNS
+        self._rows.append((
+            t, v_ref, v, force_cmd_n, t_dem, alloc.delivered_nm if not alloc.stopped else 0.0, alloc.brake_nm,
+            shortfall, t_road, fuelled, w_e, t_e, w_1, t_1, w_2, t_2, w_out, state_code, request_code,
+            synchronising, *w_end, t_ext, hold_j, engine_hold_j, engine_stop_torque_nm, self.soc))

@@ -28,5 +28,4 @@ class SimState:
 
     def speeds(self) -> tuple[float, float, float, float]:
         """Output, engine, MG1 and MG2 speeds [rad/s]."""
-        w = self.gear.K @ self.xi
-        return float(w[0]), float(w[1]), float(w[2]), float(w[3])
+        return tuple((self.gear.K @ self.xi).tolist())

@@ -44,6 +44,7 @@ class Supervisor:
         eng = powertrain.engine
         self.w_min_on, self.w_max_e = eng.min_speed_on_rad_s, eng.max_speed_rad_s
         self.mg_range = [(mg.min_speed_rad_s, mg.max_speed_rad_s) for mg in (powertrain.mg1, powertrain.mg2)]
+        self._limits: dict[tuple, tuple] = {}
         self.modes = [(gearbox.state(c), on) for c, on in policy.modes]
         self.ev_order = sorted(range(len(self.modes)), key=lambda i: (self.modes[i][1], i))
         self.mode_of = {(st.clutches, on): i for i, (st, on) in enumerate(self.modes)}
@@ -81,17 +82,26 @@ class Supervisor:
         -------
         bool
         """
+        limits = self._limits.get((st, engine_on))
+        if limits is None:
+            limits = self._limits[(st, engine_on)] = self._tied_limits(st, engine_on)
+        for ratio, lo, hi in limits:
+            if not lo <= ratio * w_out <= hi:
+                return False
+        return True
+
+    def _tied_limits(self, st: GearState, engine_on: bool) -> tuple:
+        """(speed per output speed, lowest speed, highest speed) of each free component tied to the output."""
+        limits = []
         for c in (ENG, MG1, MG2):
             ratio = st.tied_ratio[c]
             if ratio is None or st.locked[c]:
                 continue
-            w = ratio * w_out
             if c == ENG:
-                if w > self.w_max_e or (engine_on and w < self.w_min_on):
-                    return False
-            elif not (self.mg_range[c - MG1][0] <= w <= self.mg_range[c - MG1][1]):
-                return False
-        return True
+                limits.append((ratio, self.w_min_on if engine_on else -math.inf, self.w_max_e))
+            else:
+                limits.append((ratio, *self.mg_range[c - MG1]))
+        return tuple(limits)
 
     def feasible(self, i: int, w_out: float) -> bool:
         """Mode ``i`` can be executed at this output speed [rad/s].
