@@ -350,7 +350,8 @@ def allocate(alloc: _Allocator, state: GearState, xi: np.ndarray, sp, syncing: t
         for j, i in enumerate(h_idx):
             T[i] = min(max(float(th[j]), bounds_lo[i]), bounds_hi[i])
     brake = 0.0
-    b = b[main_rows]
+    if len(main_rows) < len(names):
+        b = b[main_rows]
     if braking == "brake":
         # The friction brake can always meet the deceleration row, so that row is an equality:
         # the brake is eliminated with it, the MGs solve the other rows (the brake then never
@@ -375,5 +376,4 @@ def allocate(alloc: _Allocator, state: GearState, xi: np.ndarray, sp, syncing: t
     delivered = float(alloc.gb.vehicle_inertia_kg_m2 * (state.A_star[OUT] @ Tvec) - Tvec[OUT])
     if stopped:
         brake = min(t_dem, 0.0)
-    torque_list = Tvec.tolist()
-    return Allocation(np.array(torque_list), delivered, brake, saturated, stopped, torque_list)
+    return Allocation(Tvec, delivered, brake, saturated, stopped, Tvec.tolist())
