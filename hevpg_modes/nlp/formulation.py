@@ -64,8 +64,9 @@ class SliceInput:
         One of :data:`RELAXATIONS`.
     previous_mode : array (K,) of int, optional
         Fixed-mode NLP with the thesis's shift penalty: the mode before each
-        step (-1: none), and ``ref_speed`` (K, M, 2) the engine and MG1 speeds
-        each mode fixes (NaN: free, matched).
+        step (-1: none).
+    ref_speed : array (K, M, 2), optional
+        The engine and MG1 speeds [rad/s] each mode fixes (NaN: free, matched).
     """
 
     modes: list
@@ -89,7 +90,20 @@ class SliceInput:
 
 @dataclass
 class SliceNLP:
-    """A built slice: the Ipopt solver and its bounds, and how to read a solution."""
+    """A built slice: the Ipopt solver and its bounds, and how to read a solution.
+
+    Attributes
+    ----------
+    solver, warm_solver : casadi.Function
+        Ipopt from a cold start; from a previous stage's primal-dual point.
+    x0, lbx, ubx : numpy.ndarray
+        Initial point and bounds of the (scaled) variables.
+    lbg, ubg : numpy.ndarray
+        Constraint bounds.
+    offsets : list of (int, int)
+        Start and column count of each mode's controls, the weights, the SoC states.
+    n_steps, n_modes : int
+    """
 
     solver: object
     warm_solver: object
@@ -103,7 +117,19 @@ class SliceNLP:
     n_modes: int
 
     def unpack(self, x: np.ndarray):
-        """Controls per mode (list of (K, n_c)), weights (K, M) and SoC energy states (K,) [kJ]."""
+        """Controls per mode, weights and SoC energy states of a solution vector.
+
+        Parameters
+        ----------
+        x : array_like
+            The solver's variables.
+
+        Returns
+        -------
+        controls : list of arrays (K, n_c) [rad/s, N m]
+        weights : array (K, M)
+        z : array (K,) [kJ]
+        """
         x = np.asarray(x, dtype=float).ravel()
         K, M = self.n_steps, self.n_modes
         controls = []
@@ -116,7 +142,16 @@ class SliceNLP:
 
 
 def control_names(mode) -> list[str]:
-    """Control columns of a mode: ``<comp>_speed`` for free speeds, ``<comp>_torque`` for free torques, ``tout``."""
+    """Control columns of a mode: ``<comp>_speed`` for free speeds, ``<comp>_torque`` for free torques, ``tout``.
+
+    Parameters
+    ----------
+    mode : OperatingMode
+
+    Returns
+    -------
+    list of str
+    """
     rel = mode.relations
     return [f"{c}_speed" for c in rel.free_speeds] + [f"{c}_torque" for c in rel.free_torques] + ["tout"]
 
