@@ -280,7 +280,14 @@ class ResultStore:
             return pickle.load(fh)
 
     def save_modes(self, per_key) -> None:
-        """Save the mode summaries (atomically)."""
+        """Save the mode summaries (atomically: written to a temporary file, then renamed).
+
+        Parameters
+        ----------
+        per_key : dict
+            Mode kinematics key -> per-step summary of that operating mode
+            (what the bound and the followability test read).
+        """
         tmp = self.modes_path.with_suffix(".tmp")
         with open(tmp, "wb") as fh:
             pickle.dump(per_key, fh, protocol=pickle.HIGHEST_PROTOCOL)
@@ -299,6 +306,14 @@ class ResultStore:
         return out
 
     def append_result(self, cid: str, result: dict) -> None:
-        """Append one evaluated class."""
+        """Append one evaluated class (one JSON line, so an interrupted write tears only the last line).
+
+        Parameters
+        ----------
+        cid : str
+            Design-class id.
+        result : dict
+            Its DP totals, as :func:`~hevpg_modes.dp.run_dp` reports them.
+        """
         with open(self.results_path, "a") as fh:
             fh.write(json.dumps({"class_id": cid, "result": result}) + "\n")
