@@ -33,6 +33,19 @@ def _cycle_csv(path, speed_kmh, grade=None, column="speed_kmh"):
     pd.DataFrame(data).to_csv(path, index=False)
 
 
+def _policy_csv(path, rows, provenance):
+    """A policy file of ``rows`` 1-s steps in 1EV ("none") with the given provenance line."""
+    from hevpg_modes.simulation.policy import POLICY_COLUMNS
+
+    frame = pd.DataFrame({c: np.zeros(rows) for c in POLICY_COLUMNS})
+    frame["time_s"] = np.arange(rows, dtype=float)
+    frame["clutch_state"] = "none"
+    prov = {"clutch_states": ["none"], "cycle_duration_s": float(rows), "dt_s": 1.0, **provenance}
+    with open(path, "w") as fh:
+        fh.write("# hevpg-policy: " + json.dumps(prov) + "\n")
+        frame.to_csv(fh, index=False)
+
+
 @pytest.fixture
 def workdir(tmp_path, monkeypatch):
     """A folder with valid and broken input files; the tests run inside it."""
@@ -63,6 +76,9 @@ def workdir(tmp_path, monkeypatch):
     ro = tmp_path / "readonly"
     ro.mkdir()
     ro.chmod(stat.S_IRUSR | stat.S_IXUSR)
+    _policy_csv(tmp_path / "pol_2pg2.csv", 39, {"topology": "2PG-2", "cycle": "ok"})
+    _policy_csv(tmp_path / "pol_long.csv", 100, {"topology": "1PG-1", "cycle": "ok"})
+    (tmp_path / "pol_bad_prov.csv").write_text("# hevpg-policy: {not json\ntime_s\n0\n")
     (tmp_path / "broken.csv.partial").mkdir()
     (tmp_path / "broken.csv.partial" / "spec.json").write_text("{not json")
     yield tmp_path
@@ -70,6 +86,7 @@ def workdir(tmp_path, monkeypatch):
 
 
 DP = ["dp", "--topology", "2PG-1", "--grid", "coarse"]
+SIM = ["simulate", "--topology", "1PG-1", "--policy", "rule", "--cycle", "ok.csv"]
 ENUM1 = ["enumerate", "--pgs", "1", "--mg2-on-output", "--no-progress"]
 
 #: (id, argv, text the one error line must contain)
@@ -138,6 +155,38 @@ CASES = [
     ("dp-86-degrees", ["dp", "--topology", "2PG-1", "--grid", "coarse", "--cycle", "steep.csv"], "beyond capability"),
     ("compare-all-failed", ["compare", "--topologies", "1PG-1", "--cycle", "steep.csv", "--grid", "coarse",
                             "--workers", "1"], "every topology failed"),
+    # simulate: options, inputs and --out before any computation, policy provenance
+    ("simulate-dt-0", SIM + ["--dt", "0"], "--dt"),
+    ("simulate-dt-negative", SIM + ["--dt", "-0.01"], "--dt"),
+    ("simulate-dt-too-coarse", SIM + ["--dt", "0.5"], "--dt"),
+    ("simulate-out-every-negative", SIM + ["--out", "o", "--out-every", "-1"], "--out-every"),
+    ("simulate-out-every-0", SIM + ["--out", "o", "--out-every", "0"], "--out-every"),
+    ("simulate-out-every-without-out", SIM + ["--out-every", "0.5"], "--out-every"),
+    ("simulate-out-is-file", SIM + ["--out", "afile"], "afile"),
+    ("simulate-out-parent-is-file", SIM + ["--out", "afile/sub"], "afile"),
+    ("simulate-out-readonly", SIM + ["--out", "readonly/sub"], "readonly"),
+    ("simulate-topology-dir", ["simulate", "--topology", "adir", "--policy", "rule"], "adir"),
+    ("simulate-topology-not-utf8", ["simulate", "--topology", "latin1.yaml", "--policy", "rule"], "latin1.yaml"),
+    ("simulate-cycle-not-utf8", SIM[:-1] + ["cycle_latin1.csv"], "cycle_latin1.csv"),
+    ("simulate-vehicle-dir", SIM + ["--vehicle", "adir"], "adir"),
+    ("simulate-policy-dir", ["simulate", "--topology", "1PG-1", "--policy", "adir"], "adir"),
+    ("simulate-policy-missing", ["simulate", "--topology", "1PG-1", "--policy", "nowhere/p.csv"], "p.csv"),
+    ("simulate-policy-not-utf8", ["simulate", "--topology", "1PG-1", "--policy", "cycle_latin1.csv"],
+     "cycle_latin1.csv"),
+    ("simulate-policy-damaged-provenance", ["simulate", "--topology", "1PG-1", "--cycle", "ok.csv",
+                                            "--policy", "pol_bad_prov.csv"], "provenance"),
+    ("simulate-policy-other-topology", ["simulate", "--topology", "1PG-1", "--cycle", "ok.csv",
+                                        "--policy", "pol_2pg2.csv"], "'2PG-2', not '1PG-1'"),
+    ("simulate-policy-other-length", ["simulate", "--topology", "1PG-1", "--cycle", "ok.csv",
+                                      "--policy", "pol_long.csv"], "100 s"),
+    ("simulate-force-without-file", SIM + ["--force"], "--force"),
+    ("simulate-all-with-rule", ["simulate", "--all", "--policy", "rule"], "--all"),
+    ("simulate-all-out-every", ["simulate", "--all", "--out", "o", "--out-every", "1"], "--out-every"),
+    ("simulate-dp-shift-cost-with-rule", SIM + ["--dp-shift-cost", "2"], "--dp-shift-cost"),
+    ("simulate-final-drive-conflict", ["simulate", "--topology", "fd10.yaml", "--policy", "rule",
+                                       "--cycle", "ok.csv"], "final_drive"),
+    ("simulate-policy-final-drive-conflict", ["simulate", "--topology", "fd10.yaml", "--cycle", "ok.csv",
+                                              "--policy", "pol_2pg2.csv"], "final_drive"),
 ]
 
 
@@ -202,6 +251,20 @@ def test_zero_distance_cycle_gives_strict_json(workdir, capsys):
     out = capsys.readouterr().out
     totals = json.loads(out, parse_constant=lambda c: pytest.fail(f"non-strict JSON constant {c}"))
     assert totals["fuel_l_100km"] is None and "no distance" in totals["notes"]["fuel_l_100km"]
+
+
+def test_simulate_zero_distance_cycle_gives_strict_json(workdir, capsys):
+    _cycle_csv(workdir / "zero.csv", np.zeros(30))
+    strict = {"parse_constant": lambda c: pytest.fail(f"non-strict JSON constant {c}")}
+    assert main(["simulate", "--topology", "1PG-1", "--cycle", "zero.csv", "--json", "--dt", "0.02"]) == 0
+    summary = json.loads(capsys.readouterr().out, **strict)
+    assert summary["fuel_l_100km"] is None and "no distance" in summary["notes"]["fuel_l_100km"]
+    assert summary["fuel_vs_dp_percent"] is None and "no fuel" in summary["notes"]["fuel_vs_dp_percent"]
+    assert main(["simulate", "--topology", "1PG-1", "--cycle", "zero.csv", "--policy", "rule", "--dt", "0.02",
+                 "--out", "o", "--no-plots"]) == 0
+    out = capsys.readouterr().out
+    assert "NOTE (fuel_l_100km)" in out
+    json.loads((workdir / "o" / "sim_1PG-1_zero_table.json").read_text(), **strict)
 
 
 def test_free_run_with_shortfall_says_so_beside_the_fuel(workdir, capsys):

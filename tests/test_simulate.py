@@ -474,3 +474,101 @@ def test_simulation_road_load_is_the_vehicles(short_cycle, powertrain, coast_dow
     np.testing.assert_allclose(np.asarray(ref.road_load_n), expected, rtol=1e-13, atol=1e-9)
     # rest is rest: a creeping 1e-30 m/s sees no rolling resistance in either
     assert ref.road_load.force(1e-30, 0) == pytest.approx(float(vehicle.road_load_force_n(1e-30, 0.0, grade[0])))
+
+
+# ----------------------------------------------------------------- policy provenance (issue 12)
+def _short_csv(path, short_cycle, name_rows=61):
+    pd.DataFrame({"time_s": short_cycle.time_s, "speed_m_s": short_cycle.speed_m_s}).iloc[:name_rows].to_csv(
+        path, index=False)
+    return path
+
+
+def _provenance_file(tmp_path, rule_frame, prius, cycle_name="short"):
+    from hevpg_modes.outputs.simulation import write_policy_csv
+    from hevpg_modes.simulation.provenance import policy_provenance, topology_clutch_states, topology_digest
+
+    frame = rule_frame.iloc[:60]
+    prov = policy_provenance(prius.name, topology_clutch_states(prius), cycle_name, frame, topology_digest(prius))
+    return write_policy_csv(frame, tmp_path / "policy.csv", prov), prov
+
+
+def test_policy_provenance_round_trips(tmp_path, rule_frame, prius):
+    from hevpg_modes.simulation.policy import load_policy_frame
+    from hevpg_modes.simulation.provenance import PROVENANCE_MARK
+
+    path, prov = _provenance_file(tmp_path, rule_frame, prius)
+    assert path.read_text().startswith(PROVENANCE_MARK)
+    frame = load_policy_frame(path)
+    assert frame.attrs["hevpg_policy"] == prov
+    assert prov["topology"] == "1PG-1" and prov["cycle_duration_s"] == 60.0 and prov["dt_s"] == 1.0
+    assert len(frame) == 60 and list(frame["clutch_state"]) == list(rule_frame["clutch_state"].iloc[:60].astype(str))
+
+
+def test_old_policy_file_loads_with_a_warning(tmp_path, rule_frame):
+    from hevpg_modes.errors import HevpgWarning
+    from hevpg_modes.simulation.policy import load_policy_frame
+
+    path = tmp_path / "old.csv"
+    rule_frame.to_csv(path, index=False)
+    with pytest.warns(HevpgWarning, match="no provenance"):
+        frame = load_policy_frame(path)
+    assert frame.attrs["hevpg_policy"] is None and len(frame) == len(rule_frame)
+
+
+def test_policy_for_another_topology_is_refused(tmp_path, capsys, rule_frame, prius, short_cycle):
+    path, _ = _provenance_file(tmp_path, rule_frame, prius)
+    csv = _short_csv(tmp_path / "short.csv", short_cycle)
+    assert main(["simulate", "--topology", "2PG-1", "--cycle", str(csv), "--policy", str(path), "--dt", "0.02"]) == 2
+    err = capsys.readouterr().err
+    errors = [line for line in err.splitlines() if ": error: " in line]
+    assert len(errors) == 1 and "'1PG-1', not '2PG-1'" in errors[0] and "--force" in errors[0]
+    assert "Traceback" not in err
+
+
+def test_same_name_other_ratios_is_refused(tmp_path, capsys, rule_frame, prius, short_cycle):
+    path, _ = _provenance_file(tmp_path, rule_frame, prius)
+    data = prius.to_dict()
+    data["gears"][0]["ring_to_sun"] = 2.8
+    other = tmp_path / "1pg1_other.yaml"
+    other.write_text(json.dumps(data))
+    csv = _short_csv(tmp_path / "short.csv", short_cycle)
+    assert main(["simulate", "--topology", str(other), "--cycle", str(csv), "--policy", str(path)]) == 2
+    assert "another definition of '1PG-1'" in capsys.readouterr().err
+
+
+def test_policy_for_another_cycle_is_refused_or_forced(tmp_path, capsys, rule_frame, prius, short_cycle):
+    path, _ = _provenance_file(tmp_path, rule_frame, prius, cycle_name="short")
+    csv = _short_csv(tmp_path / "other.csv", short_cycle)
+    argv = ["simulate", "--topology", "1PG-1", "--cycle", str(csv), "--policy", str(path), "--dt", "0.02", "--json"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "cycle 'short', not 'other'" in err and "Traceback" not in err
+    assert main(argv + ["--force"]) == 0
+    captured = capsys.readouterr()
+    assert "warning:" in captured.err and "cycle 'short', not 'other'" in captured.err
+    assert json.loads(captured.out)["topology"] == "1PG-1"
+    with pytest.raises(PolicyError, match="covers 60 s"):
+        run_simulation(prius, short_cycle, str(path), config=SimConfig(dt_s=0.02))
+
+
+def test_dp_out_writes_a_policy_simulate_accepts(tmp_path, capsys, short_cycle):
+    csv = _short_csv(tmp_path / "short.csv", short_cycle, 41)
+    assert main(["dp", "--topology", "1PG-1", "--cycle", str(csv), "--grid", "coarse", "--out", str(tmp_path / "d")]) == 0
+    policy = tmp_path / "d" / "dp_1PG-1_short_sustain.csv"
+    assert policy.read_text().startswith("# hevpg-policy: ")
+    capsys.readouterr()
+    assert main(["simulate", "--topology", "1PG-1", "--cycle", str(csv), "--policy", str(policy), "--dt", "0.02"]) == 0
+    assert "provenance" not in capsys.readouterr().err
+    assert main(["simulate", "--topology", "2PG-1", "--cycle", str(csv), "--policy", str(policy)]) == 2
+    assert "'1PG-1', not '2PG-1'" in capsys.readouterr().err
+
+
+def test_rule_policy_on_2pg2_us06_is_a_valid_frame_or_a_policy_error():
+    """It used to crash with ``TypeError: cannot unpack non-iterable NoneType`` (no EV state can turn
+    at US06's top speed): now every step gets a mode, the split state delivering what it can."""
+    topo = load_topology("2PG-2")
+    cycle = load_cycle("us06")
+    frame = rule_policy_frame(topo, cycle)
+    assert len(frame) == cycle.n_steps
+    assert frame["clutch_state"].notna().all() and np.all(np.isfinite(frame["engine_speed_rad_s"]))
+    make_policy(frame, topo)  # a valid policy frame

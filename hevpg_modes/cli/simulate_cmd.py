@@ -3,9 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import math
+import sys
 
+from ..errors import OptionError, SimulationError
 from ..outputs.simulation import write_all_table, write_simulation
-from .common import Progress, log, out_dir, print_json, print_key_values
+from .common import Progress, check_input_file, check_out_dir, log, out_dir, print_json, print_key_values, warn
+
+__all__ = ["JSON_KEYS", "register", "run", "check_options"]
 
 #: Keys of ``--json`` (every one of them is always present).
 JSON_KEYS = ("topology", "cycle", "policy", "dt_s", "speed_rms_kmh", "speed_max_error_kmh",
@@ -17,6 +22,13 @@ JSON_KEYS = ("topology", "cycle", "policy", "dt_s", "speed_rms_kmh", "speed_max_
 
 
 def register(subparsers) -> None:
+    """Add the ``hevpg simulate`` parser to ``subparsers``.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The sub-command collection of the ``hevpg`` parser.
+    """
     p = subparsers.add_parser(
         "simulate",
         help="forward closed-loop simulation (driver, supervisor, inner controllers, clutches, gearbox)",
@@ -31,7 +43,10 @@ def register(subparsers) -> None:
     p.add_argument("--cycle", default="us06", help="bundled cycle name or CSV file (default: us06)")
     p.add_argument("--policy", default="dp", metavar="FILE|dp|rule",
                    help="dp: run `hevpg dp` first (default); rule: a simple EV/split rule; FILE: a policy CSV "
-                   "(e.g. written by `hevpg dp --out`)")
+                   "(e.g. written by `hevpg dp --out`; its topology, cycle and step must be this run's)")
+    p.add_argument("--force", action="store_true",
+                   help="with --policy FILE: run a policy written for another topology, cycle or step, with "
+                   "a warning for each difference")
     p.add_argument("--supervisor", default="table", choices=("table", "feedback"),
                    help="table: time-indexed lookup table (thesis, default); feedback: map of speed, torque "
                    "demand and SoC")
@@ -42,25 +57,105 @@ def register(subparsers) -> None:
     p.add_argument("--json", action="store_true", help="print the summary (or the --all table) as JSON on stdout")
     p.add_argument("--out", default=None, metavar="DIR",
                    help="write the time series (CSV), clutch events, summary JSON and plots into DIR")
-    p.add_argument("--out-every", type=float, default=0.1, metavar="S",
-                   help="time step of the written time series [s] (default 0.1; 0 = every step)")
+    p.add_argument("--out-every", type=float, default=None, metavar="S",
+                   help="with --out: time step of the written time series [s] (default 0.1; a value "
+                   "not above --dt writes every step)")
     p.add_argument("--no-plots", action="store_true", help="with --out: skip the PNG plots")
     p.set_defaults(func=run)
+
+
+#: Row spacing of the written time series when --out-every is not given [s].
+DEFAULT_OUT_EVERY_S = 0.1
 
 
 def _config(args):
     from ..simulation import SimConfig
 
-    return SimConfig(dt_s=args.dt)
+    try:
+        return SimConfig(dt_s=args.dt)
+    except SimulationError as exc:
+        raise OptionError(f"--dt {args.dt:g}: {exc}") from None
+
+
+def _usage_error(message: str):
+    """Exit 2 as argparse does, keeping the message as the exception's text."""
+    text = f"hevpg simulate: error: {message}"
+    print(text, file=sys.stderr, flush=True)
+    exc = SystemExit(text)
+    exc.code = 2
+    raise exc
+
+
+def _is_policy_file(policy) -> bool:
+    return policy not in ("dp", "rule")
+
+
+def check_options(args: argparse.Namespace) -> None:
+    """Refuse, before any computation, unreadable inputs, an unwritable --out and options that do nothing.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed ``hevpg simulate`` arguments.
+
+    Raises
+    ------
+    OptionError, InputFileError, OutputPathError
+    """
+    from ..errors import InputFileError
+
+    if args.all == bool(args.topology):
+        _usage_error("give --topology T or --all (not both)")
+    if not (math.isfinite(args.dt) and args.dt > 0):
+        raise OptionError(f"--dt must be a positive number of seconds, got {args.dt:g}")
+    if args.out_every is not None:
+        if args.out is None:
+            raise OptionError("--out-every applies only to the time series written with --out; add --out DIR "
+                              "or drop --out-every")
+        if args.all:
+            raise OptionError("--out-every does nothing with --all (it writes the table, no time series); "
+                              "drop it")
+        if not (math.isfinite(args.out_every) and args.out_every > 0):
+            raise OptionError(f"--out-every must be a positive number of seconds, got {args.out_every:g} "
+                              f"(a value not above --dt {args.dt:g} writes every step)")
+    if args.all and args.policy != "dp":
+        raise OptionError(f"--all simulates every preset under its DP policy; --policy {args.policy} does "
+                          "nothing with it: drop --policy or --all")
+    if args.dp_shift_cost is not None and not (args.all or args.policy == "dp"):
+        raise OptionError(f"--dp-shift-cost applies only to --policy dp (got --policy {args.policy}); "
+                          "drop --dp-shift-cost")
+    if args.force and not _is_policy_file(args.policy):
+        raise OptionError(f"--force applies only to --policy FILE (got --policy {args.policy}); drop --force")
+    if args.no_plots and args.out is None:
+        warn("--no-plots does nothing without --out (no plots are written)")
+    for option, value in (("--topology", args.topology), ("--cycle", args.cycle), ("--vehicle", args.vehicle)):
+        check_input_file(value, option)
+    if _is_policy_file(args.policy):
+        from pathlib import Path
+
+        if not Path(args.policy).exists():
+            raise InputFileError(f"--policy: policy file not found: {args.policy} (or give dp or rule)")
+        check_input_file(args.policy, "--policy")
+    check_out_dir(args.out)
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``hevpg simulate``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments.
+
+    Returns
+    -------
+    int
+        Exit code (0).
+    """
     from ..simulation import DEFAULT_DP_SHIFT_COST_G
 
-    if args.all == bool(args.topology):
-        raise SystemExit("hevpg simulate: error: give --topology T or --all (not both)")
-    if not args.dt > 0:
-        raise SystemExit(f"hevpg simulate: error: --dt must be > 0, got {args.dt}")
+    check_options(args)
+    _config(args)  # the step's bounds, before anything is loaded
     shift_cost = DEFAULT_DP_SHIFT_COST_G if args.dp_shift_cost is None else args.dp_shift_cost
     if args.all:
         return _run_all(args, shift_cost)
@@ -69,30 +164,41 @@ def run(args: argparse.Namespace) -> int:
 
 def _run_one(args, shift_cost: float) -> int:
     from ..components.params import load_powertrain
+    from ..cycles import load_cycle
     from ..simulation import run_simulation
+    from ..simulation.studies import check_final_drive
+    from ..topology import load_topology
 
+    topology = load_topology(args.topology)
+    cycle = load_cycle(args.cycle)
     powertrain = load_powertrain(args.vehicle)
+    check_final_drive(topology, powertrain)
     config = _config(args)
     log(f"hevpg simulate: {args.topology} on {args.cycle}, policy {args.policy} ({args.supervisor}), "
         f"dt {args.dt} s ...")
-    bar = Progress(100, "simulate", enabled=not args.json)
-    state = {"done": 0}
+    # The bar starts with the simulation itself, after the policy is built and checked.
+    state = {"done": 0, "bar": None}
 
     def progress(fraction):
+        if state["bar"] is None:
+            state["bar"] = Progress(100, "simulate", enabled=not args.json)
         step = int(fraction * 100)
         if step > state["done"]:
-            bar.update(step - state["done"])
+            state["bar"].update(step - state["done"])
             state["done"] = step
 
-    result, dp = run_simulation(args.topology, args.cycle, args.policy, args.supervisor, powertrain, config,
-                                shift_cost, progress=progress)
-    bar.close()
+    try:
+        result, dp = run_simulation(topology, cycle, args.policy, args.supervisor, powertrain, config,
+                                    shift_cost, progress=progress, force=args.force)
+    finally:
+        if state["bar"] is not None:
+            state["bar"].close()
     summary = result.to_dict()
     folder = out_dir(args.out)
     if folder is not None:
         stem = f"sim_{summary['topology']}_{summary['cycle']}_{summary['policy']}"
-        every = None if args.out_every <= 0 else args.out_every
-        files = write_simulation(result, folder, stem, every, dp)
+        every = DEFAULT_OUT_EVERY_S if args.out_every is None else args.out_every
+        files = write_simulation(result, folder, stem, every, dp, topology)
         if not args.no_plots:
             from ..plots.sim_plots import plot_sim_result
 
@@ -104,10 +210,13 @@ def _run_one(args, shift_cost: float) -> int:
         return 0
     print(f"{summary['topology']} on {summary['cycle']}: policy {args.policy}, {summary['policy']} supervisor, "
           f"dt {summary['dt_s']} s")
+    for key, text in summary.get("notes", {}).items():
+        print(f"  NOTE ({key}): {text}")
     print_key_values(summary, JSON_KEYS[4:], width=34)
     for key in ("dp_total_fuel_g", "dp_soc_final", "fuel_vs_dp_percent"):
         if key in summary:
-            print(f"  {key:<34} {summary[key]:.4g}")
+            value = summary[key]
+            print(f"  {key:<34} {'-' if value is None else format(value, '.4g')}")
     return 0
 
 

@@ -8,7 +8,7 @@ from pathlib import Path
 __all__ = ["write_dp_outputs"]
 
 
-def write_dp_outputs(result, folder, powertrain, stem: str, plots: bool = True) -> list[Path]:
+def write_dp_outputs(result, folder, powertrain, stem: str, plots: bool = True, topology=None) -> list[Path]:
     """Write a DP run's per-step frame (the policy ``hevpg simulate`` reads), totals and plots.
 
     Parameters
@@ -23,16 +23,23 @@ def write_dp_outputs(result, folder, powertrain, stem: str, plots: bool = True) 
         File-name stem, e.g. ``dp_2PG-1_us06_sustain``.
     plots : bool
         Also write the timeline and engine-point PNGs (default True).
+    topology : Topology, optional
+        The topology of the run: adds its digest to the provenance line of the CSV.
 
     Returns
     -------
     list of pathlib.Path
-        ``<stem>.csv``, ``<stem>.json``, then the plots.
+        ``<stem>.csv`` (its first line the policy's provenance,
+        ``# hevpg-policy: {json}``: read it with ``pandas.read_csv(path, skiprows=1)``
+        or :func:`~hevpg_modes.simulation.policy.load_policy_frame`), ``<stem>.json``,
+        then the plots.
     """
+    from ..simulation.provenance import dp_result_provenance
+    from .simulation import write_policy_csv
+
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    frame_csv = folder / f"{stem}.csv"
-    result.frame.to_csv(frame_csv, index=False)
+    frame_csv = write_policy_csv(result.frame, folder / f"{stem}.csv", dp_result_provenance(result, topology))
     totals_json = folder / f"{stem}.json"
     totals_json.write_text(json.dumps(result.totals, indent=2, default=float))
     written = [frame_csv, totals_json]

@@ -7,10 +7,37 @@ from pathlib import Path
 
 import pandas as pd
 
-__all__ = ["write_simulation", "write_all_table"]
+__all__ = ["write_simulation", "write_all_table", "write_policy_csv"]
 
 
-def write_simulation(result, folder: Path, stem: str, every_s: float | None = None, dp_result=None) -> list[Path]:
+def write_policy_csv(frame: pd.DataFrame, path, provenance: dict | None) -> Path:
+    """Write a policy frame as CSV, its provenance as the first line (``# hevpg-policy: {json}``).
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        The policy frame (e.g. a DP result's).
+    path : path-like
+        The CSV file.
+    provenance : dict or None
+        :func:`~hevpg_modes.simulation.provenance.policy_provenance` (None: a plain CSV).
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    from ..simulation.provenance import PROVENANCE_MARK
+
+    path = Path(path)
+    with open(path, "w", encoding="utf-8", newline="") as fh:
+        if provenance is not None:
+            fh.write(PROVENANCE_MARK + json.dumps(provenance, sort_keys=True, allow_nan=False) + "\n")
+        frame.to_csv(fh, index=False)
+    return path
+
+
+def write_simulation(result, folder: Path, stem: str, every_s: float | None = None, dp_result=None,
+                     topology=None) -> list[Path]:
     """Write one run's time series, clutch events, summary (with the energy flows) and the DP policy.
 
     Parameters
@@ -23,13 +50,18 @@ def write_simulation(result, folder: Path, stem: str, every_s: float | None = No
     every_s : float or None [s]
         Time step of the written time series (None: every step).
     dp_result : DPResult, optional
-        The DP result the policy came from; its frame is written as ``<stem>_policy.csv``.
+        The DP result the policy came from; its frame is written as ``<stem>_policy.csv``
+        with its provenance (a policy ``hevpg simulate --policy`` reads back).
+    topology : Topology, optional
+        The topology simulated: adds its digest to the policy's provenance.
 
     Returns
     -------
     list of Path
         The files written.
     """
+    from ..cli.common import strict_json
+
     files = []
     csv = folder / f"{stem}.csv"
     result.to_frame(every_s).to_csv(csv, index=False)
@@ -38,12 +70,14 @@ def write_simulation(result, folder: Path, stem: str, every_s: float | None = No
     result.events.to_csv(events, index=False)
     files.append(events)
     js = folder / f"{stem}.json"
-    js.write_text(json.dumps({**result.to_dict(), "energy": result.energy}, indent=2, default=float))
+    js.write_text(json.dumps(strict_json({**result.to_dict(), "energy": result.energy}), indent=2, default=float,
+                             allow_nan=False))
     files.append(js)
     if dp_result is not None:
-        policy_csv = folder / f"{stem}_policy.csv"
-        dp_result.frame.to_csv(policy_csv, index=False)
-        files.append(policy_csv)
+        from ..simulation.provenance import dp_result_provenance
+
+        files.append(write_policy_csv(dp_result.frame, folder / f"{stem}_policy.csv",
+                                      dp_result_provenance(dp_result, topology)))
     return files
 
 

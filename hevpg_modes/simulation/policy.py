@@ -33,6 +33,8 @@ References
 
 from __future__ import annotations
 
+import json
+import warnings
 from pathlib import Path
 from typing import NamedTuple
 
@@ -41,7 +43,7 @@ import pandas as pd
 from scipy.spatial import cKDTree
 
 from ..dynamics import parse_state
-from ..errors import HevpgError, PolicyError
+from ..errors import HevpgError, HevpgWarning, PolicyError
 from ..topology import Topology
 
 __all__ = [
@@ -516,7 +518,12 @@ def make_policy(frame: pd.DataFrame, topology: Topology, kind: str = "table", **
 
 
 def load_policy_frame(path) -> pd.DataFrame:
-    """Read a policy frame from a CSV file (as written by ``hevpg dp --out``).
+    """Read a policy frame from a CSV file (as written by ``hevpg dp --out``), with its provenance.
+
+    A file written by this library starts with a ``# hevpg-policy: {json}``
+    line (:mod:`~hevpg_modes.simulation.provenance`); a file without it (written
+    by an older version, or by hand) loads with a warning that its topology and
+    cycle cannot be checked.
 
     Parameters
     ----------
@@ -526,13 +533,32 @@ def load_policy_frame(path) -> pd.DataFrame:
     Returns
     -------
     pandas.DataFrame
-        The validated frame.
+        The validated frame; ``frame.attrs["hevpg_policy"]`` holds the
+        provenance dict, or None when the file has none.
     """
+    from .provenance import PROVENANCE_ATTR, PROVENANCE_MARK
+
     path = Path(path)
     if not path.exists():
         raise FileNotFoundError(f"policy file not found: {path}")
+    with open(path, encoding="utf-8") as fh:
+        first = fh.readline()
+    provenance = None
+    if first.startswith(PROVENANCE_MARK):
+        try:
+            provenance = json.loads(first[len(PROVENANCE_MARK):])
+        except json.JSONDecodeError as exc:
+            raise PolicyError(f"policy file {path}: damaged provenance line ({exc.msg} at column "
+                              f"{exc.pos + len(PROVENANCE_MARK) + 1}); rewrite it with `hevpg dp --out`") from None
+        if not isinstance(provenance, dict):
+            raise PolicyError(f"policy file {path}: the provenance line holds no JSON object")
+    else:
+        warnings.warn(f"policy file {path} has no provenance line (written by an older version or by hand): "
+                      "its topology and cycle cannot be checked", HevpgWarning, stacklevel=2)
     try:
-        frame = pd.read_csv(path)
+        frame = pd.read_csv(path, skiprows=1 if provenance is not None else 0)
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
         raise PolicyError(f"cannot read policy file {path}: {exc}") from None
-    return _check_frame(frame)
+    frame = _check_frame(frame)
+    frame.attrs[PROVENANCE_ATTR] = provenance
+    return frame

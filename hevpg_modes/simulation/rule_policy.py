@@ -109,34 +109,20 @@ def rule_policy_frame(topology: Topology, cycle, powertrain=None, settings: Rule
         if (p_out < settings.ev_power_w and vm[k] < settings.ev_speed_m_s) or Tk <= 0:
             choice = _first_ev(pt, ev_modes, wk, Tk)
         if choice is None:
-            p_e = max(p_out, 0.0) + settings.charge_power_w_per_soc * (settings.soc_target - soc)
-            p_e = float(np.clip(p_e, 4e3, 0.95 * (eng.max_power_w or 50e3)))
-            tq = p_e / w_grid
-            fuel = eng.fuel_rate_g_s(w_grid, tq)
-            best = None
-            for j in np.argsort(np.nan_to_num(fuel, nan=np.inf)):
-                if not np.isfinite(fuel[j]):
-                    break
-                res = _quasi_static(pt, split.controls, wk, Tk, float(w_grid[j]), float(tq[j]))
-                if res is not None:
-                    best = res
-                    break
+            best = _split_point(pt, split, settings, soc, w_grid, wk, Tk)
             if best is not None:
                 choice = (split, True, best)
         if choice is None:
             choice = _first_ev(pt, ev_modes, wk, Tk)
         if choice is None:
-            # beyond capability: the EV mode that delivers most, shortfall reported
-            best = None
-            for s, rel in ev_modes:
-                for scale in np.linspace(1.0, 0.0, 41):
-                    res = _quasi_static(pt, rel, wk, Tk * scale, None, None)
-                    if res is not None:
-                        break
-                if best is None or scale > best[0]:
-                    best = (scale, s, res)
-            scale, s, res = best
-            choice = (s, False, res)
+            scale, choice = _most_deliverable(pt, ev_modes, split, settings, soc, w_grid, wk, Tk)
+            if choice is None:
+                raise PolicyError(
+                    f"rule policy: no operating mode of {topology.name!r} can drive step {k} (t = "
+                    f"{cycle.time_s[k]:g} s, {vm[k] * 3.6:.1f} km/h, output {wk:.0f} rad/s, demand {Tk:.0f} N m): "
+                    f"no EV state turns at this speed within its MG limits, even without torque, and the split "
+                    f"state {split.label} finds no engine operating point; use --policy dp"
+                )
             delivered = Tk * scale
             if Tk > 0:
                 row["shortfall_nm"] = Tk - delivered
@@ -154,6 +140,47 @@ def rule_policy_frame(topology: Topology, cycle, powertrain=None, settings: Rule
         rows.append(row)
         soc = float(soc + pt.battery.soc_change(soc, p_batt, cycle.dt_s))
     return pd.DataFrame(rows)
+
+
+def _split_point(pt, split, settings, soc, w_grid, w_out, T_out):
+    """Operating point of the split state for ``T_out``: the engine power on its best-efficiency speed, or None."""
+    eng = pt.engine
+    p_e = max(T_out * w_out, 0.0) + settings.charge_power_w_per_soc * (settings.soc_target - soc)
+    p_e = float(np.clip(p_e, 4e3, 0.95 * (eng.max_power_w or 50e3)))
+    tq = p_e / w_grid
+    fuel = eng.fuel_rate_g_s(w_grid, tq)
+    for j in np.argsort(np.nan_to_num(fuel, nan=np.inf)):
+        if not np.isfinite(fuel[j]):
+            break
+        res = _quasi_static(pt, split.controls, w_out, T_out, float(w_grid[j]), float(tq[j]))
+        if res is not None:
+            return res
+    return None
+
+
+def _most_deliverable(pt, ev_modes, split, settings, soc, w_grid, w_out, T_out):
+    """Beyond capability: ``(scale, choice)`` delivering the largest share ``scale`` of ``T_out``.
+
+    The EV state that delivers most (the first on a tie); only where no EV
+    state can turn at this speed at all, the split state.  ``choice`` is None
+    when neither can run.
+    """
+    scales = np.linspace(1.0, 0.0, 41)
+    best = None
+    for s, rel in ev_modes:
+        for scale in scales:
+            res = _quasi_static(pt, rel, w_out, T_out * scale, None, None)
+            if res is not None:
+                break
+        if res is not None and (best is None or scale > best[0]):
+            best = (scale, (s, False, res))
+    if best is not None:
+        return best
+    for scale in scales:
+        res = _split_point(pt, split, settings, soc, w_grid, w_out, T_out * scale)
+        if res is not None:
+            return scale, (split, True, res)
+    return 0.0, None
 
 
 def _first_ev(pt, ev_modes, w_out, T_out):

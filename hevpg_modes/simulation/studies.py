@@ -7,12 +7,15 @@ from collections.abc import Sequence
 import pandas as pd
 
 from ..constants import THESIS_PRESETS
+from ..errors import SimulationError
 from ..thesis_tables import thesis_table_4_1
 from ..topology import Topology
 from .config import SimConfig
 from .loop import simulate
+from .provenance import check_provenance
 
-__all__ = ["DEFAULT_DP_SHIFT_COST_G", "policy_frame", "run_simulation", "simulate_all", "format_all_table"]
+__all__ = ["DEFAULT_DP_SHIFT_COST_G", "policy_frame", "run_simulation", "check_final_drive", "simulate_all",
+           "format_all_table"]
 
 #: Fixed cost per change of operating mode given to the DP whose result the
 #: simulation executes [g]: without it the optimum switches mode almost every
@@ -68,8 +71,8 @@ def policy_frame(topology, cycle, policy="dp", powertrain=None, dp_shift_cost_g:
 
 def run_simulation(topology, cycle="us06", policy="dp", supervisor: str = "table", powertrain=None,
                    config: SimConfig | None = None, dp_shift_cost_g: float = DEFAULT_DP_SHIFT_COST_G,
-                   progress=None):
-    """Load what is named, build the policy, simulate.
+                   progress=None, force: bool = False):
+    """Load what is named, check that the policy fits the run, build the policy, simulate.
 
     Parameters
     ----------
@@ -90,14 +93,26 @@ def run_simulation(topology, cycle="us06", policy="dp", supervisor: str = "table
         The DP's fixed cost per change of operating mode.
     progress : callable, optional
         Passed to :func:`~hevpg_modes.simulation.loop.simulate` (progress reports).
+    force : bool
+        Run a policy file or frame whose provenance (topology, cycle, duration,
+        step) does not match this run, with a warning for each difference.
 
     Returns
     -------
     result : SimResult
         The simulation; with a DP policy its summary also holds
-        ``dp_total_fuel_g`` [g], ``dp_soc_final`` [-] and ``fuel_vs_dp_percent`` [%].
+        ``dp_total_fuel_g`` [g], ``dp_soc_final`` [-] and ``fuel_vs_dp_percent`` [%]
+        (None, with ``notes``, when the DP burns no fuel); on a cycle that covers
+        no distance, ``fuel_l_100km`` is None with ``notes.fuel_l_100km``.
     dp_result : DPResult or None
         The DP result when ``policy == "dp"``.
+
+    Raises
+    ------
+    PolicyError
+        A policy made for another topology, cycle, duration or step (unless ``force``).
+    SimulationError
+        A topology whose ``final_drive`` differs from the vehicle's ``final_drive_ratio``.
     """
     from ..components.params import load_powertrain
     from ..cycles import load_cycle
@@ -109,15 +124,57 @@ def run_simulation(topology, cycle="us06", policy="dp", supervisor: str = "table
     if isinstance(cycle, str):
         cycle = load_cycle(cycle)
     powertrain = powertrain or load_powertrain()
+    check_final_drive(topology, powertrain)
     frame, dp_result = policy_frame(topology, cycle, policy, powertrain, dp_shift_cost_g)
+    if dp_result is None and not (isinstance(policy, str) and policy == "rule"):
+        check_provenance(frame, topology, cycle, force,
+                         "the policy frame" if isinstance(policy, pd.DataFrame) else f"policy file {str(policy)!r}")
     pol = make_policy(frame, topology, supervisor)
     result = simulate(topology, cycle, pol, powertrain, config, progress=progress)
+    notes = {}
     if dp_result is not None:
-        result.summary["dp_total_fuel_g"] = float(dp_result.totals["total_fuel_g"])
+        dp_fuel = float(dp_result.totals["total_fuel_g"])
+        result.summary["dp_total_fuel_g"] = dp_fuel
         result.summary["dp_soc_final"] = float(dp_result.totals["soc_final"])
-        result.summary["fuel_vs_dp_percent"] = 100.0 * (
-            result.summary["total_fuel_g"] / dp_result.totals["total_fuel_g"] - 1.0)
+        if dp_fuel > 0:
+            result.summary["fuel_vs_dp_percent"] = 100.0 * (result.summary["total_fuel_g"] / dp_fuel - 1.0)
+        else:
+            result.summary["fuel_vs_dp_percent"] = None
+            notes["fuel_vs_dp_percent"] = "the DP burns no fuel on this cycle: the ratio to it is undefined"
+    if cycle.distance_m <= 0:
+        # Only when undefined, so that the keys of ordinary runs stay as they are.
+        result.summary["fuel_l_100km"] = None
+        notes["fuel_l_100km"] = "the cycle covers no distance: fuel per 100 km is undefined"
+    if notes:
+        result.summary["notes"] = notes
     return result, dp_result
+
+
+def check_final_drive(topology, powertrain) -> None:
+    """Refuse a topology whose ``final_drive`` differs from the vehicle's ``final_drive_ratio``.
+
+    The gearbox inertias reflect the vehicle through the topology's final
+    drive, the road load and wheel speeds use the vehicle's: two values would
+    make one run with two final drives.
+
+    Parameters
+    ----------
+    topology : Topology
+    powertrain : Powertrain
+
+    Raises
+    ------
+    SimulationError
+        Naming both values.
+    """
+    stated = float(topology.final_drive)
+    used = float(powertrain.vehicle.final_drive_ratio)
+    if abs(stated - used) > 1e-9 * max(1.0, abs(used)):
+        raise SimulationError(
+            f"topology {topology.name!r} has final_drive {stated:g} but the vehicle "
+            f"({powertrain.source or 'thesis vehicle'}) has vehicle.final_drive_ratio {used:g}; the simulation "
+            "uses one final drive: make them equal (edit the topology's final_drive or the vehicle file)"
+        )
 
 
 def simulate_all(cycle="us06", topologies: Sequence[str] | None = None, supervisor: str = "table",
