@@ -25,18 +25,11 @@ import hevpg_modes
 # Public names whose parameters are not all documented yet.  This list may
 # only shrink: once a name is documented the test below fails until the name
 # is removed from here.  Do not add names to it; document them instead.
-KNOWN_UNDOCUMENTED: set[str] = {
-    "hevpg_modes.plots.sim_plots.plot_machines",
-    "hevpg_modes.plots.sim_plots.plot_modes",
-    "hevpg_modes.plots.sim_plots.plot_sim_result",
-    "hevpg_modes.plots.sim_plots.plot_speed_tracking",
-}
+KNOWN_UNDOCUMENTED: set[str] = set()
 
 # Modules that define functions or classes but no __all__ (their public API is
 # then unchecked).  Same rule: this list may only shrink.
-KNOWN_WITHOUT_ALL: set[str] = {
-    "hevpg_modes.cli.simulate_cmd",
-}
+KNOWN_WITHOUT_ALL: set[str] = set()
 
 
 def _module_names() -> list[str]:

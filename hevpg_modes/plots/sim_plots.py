@@ -25,7 +25,22 @@ def _thin(frame, max_points: int = 6000):
 
 
 def plot_speed_tracking(result, path, title: str | None = None) -> Path:
-    """Reference and simulated speed [km/h], the error, and the torque shortfall."""
+    """Reference and simulated speed [km/h], the error, and the torque shortfall.
+
+    Parameters
+    ----------
+    result : SimResult
+        A forward simulation (:func:`~hevpg_modes.simulation.simulate`).
+    path : str or Path
+        PNG file to write.
+    title : str, optional
+        Figure title (default: topology, cycle and policy, with a key figure).
+
+    Returns
+    -------
+    Path
+        The file written.
+    """
     f = _thin(result.frame)
     t = f["time_s"].to_numpy()
     fig = Figure(figsize=(11, 6.5))
@@ -49,7 +64,22 @@ def plot_speed_tracking(result, path, title: str | None = None) -> Path:
 
 
 def plot_modes(result, path, title: str | None = None) -> Path:
-    """Clutch state (requested and engaged), engine on/off, synchronisation, SoC."""
+    """Clutch state (requested and engaged), engine on/off, synchronisation, SoC.
+
+    Parameters
+    ----------
+    result : SimResult
+        A forward simulation (:func:`~hevpg_modes.simulation.simulate`).
+    path : str or Path
+        PNG file to write.
+    title : str, optional
+        Figure title (default: topology, cycle and policy, with a key figure).
+
+    Returns
+    -------
+    Path
+        The file written.
+    """
     f = _thin(result.frame)
     t = f["time_s"].to_numpy()
     labels = sorted(set(f["clutch_state"]) | set(f["requested_state"]))
@@ -77,7 +107,22 @@ def plot_modes(result, path, title: str | None = None) -> Path:
 
 
 def plot_machines(result, path, title: str | None = None) -> Path:
-    """Engine, MG1 and MG2 speeds [rpm] and torques [N m]."""
+    """Engine, MG1 and MG2 speeds [rpm] and torques [N m].
+
+    Parameters
+    ----------
+    result : SimResult
+        A forward simulation (:func:`~hevpg_modes.simulation.simulate`).
+    path : str or Path
+        PNG file to write.
+    title : str, optional
+        Figure title (default: topology, cycle and policy, with a key figure).
+
+    Returns
+    -------
+    Path
+        The file written.
+    """
     f = _thin(result.frame)
     t = f["time_s"].to_numpy()
     rpm = 30.0 / np.pi
@@ -99,7 +144,22 @@ def plot_machines(result, path, title: str | None = None) -> Path:
 
 
 def plot_sim_result(result, folder, stem: str | None = None) -> list[Path]:
-    """Write the three plots of a simulation into ``folder``; return their paths."""
+    """Write the three plots of a simulation into ``folder``: speed tracking, modes, machines.
+
+    Parameters
+    ----------
+    result : SimResult
+        A forward simulation.
+    folder : str or Path
+        Existing output folder.
+    stem : str, optional
+        File-name stem (default ``sim_<topology>_<cycle>_<policy>``).
+
+    Returns
+    -------
+    list of Path
+        The PNG files written.
+    """
     folder = Path(folder)
     s = result.summary
     stem = stem or f"sim_{s['topology']}_{s['cycle']}_{s['policy']}"
