@@ -88,7 +88,7 @@ def run(args: argparse.Namespace) -> int:
         from ..outputs.dp import write_dp_outputs
 
         stem = f"dp_{topology.name}_{totals['cycle']}_{args.soc_final}"
-        for path in write_dp_outputs(result, folder, powertrain, stem):
+        for path in write_dp_outputs(result, folder, powertrain, stem, topology=topology):
             log(f"wrote {path}")
     if args.json:
         print_json(totals)
