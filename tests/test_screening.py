@@ -168,3 +168,77 @@ def test_cli_json(short_cycle, tmp_path, capsys):
     assert set(out["rows"][0]) == {"rank", "design", "members", "n_pgs_effective", "idle_gears", "n_clutches", "status",
                                    "total_fuel_g", "fuel_g_by_cycle", "shortfall_s", "missed_wheel_energy_kj", "gap_pct",
                                    "topology"}
+
+
+def test_mode_summary_equals_the_candidates_the_dp_uses(short_cycle):
+    from hevpg_modes.candidates import generate_candidates, resolve_grid, step_demand
+    from hevpg_modes.components.params import load_powertrain
+    from hevpg_modes.screening.modes_cache import mode_summary
+
+    pt = load_powertrain()
+    grid = resolve_grid("default")
+    demand = step_demand(short_cycle, pt)
+    modes = modes_for("1PG-1")
+    cands = generate_candidates(modes, pt, demand, grid)
+    at_demand = cands.info.delivered_target_nm == demand.output_torque_demand_nm
+    assert at_demand.any()
+    mus = np.array([0.5, 2.0, 7.0])
+    dt, cap = float(demand.dt_s), pt.battery.capacity_j
+    for mode, mc in zip(modes, cands.modes):
+        s = mode_summary(mode, pt, demand, grid, cap, mus, chunk_points=20_000)  # small chunks: many reduceat folds
+        fuel, power = mc.data["fuel_rate_g_s"], mc.data["battery_power_w"]
+        finite = np.isfinite(fuel)
+        dsoc = np.where(finite, -power * (dt / cap), 0.0)
+        cost = np.where(finite, fuel * dt, np.inf)
+        for j, mu in enumerate(mus):
+            np.testing.assert_array_equal(s.lagrangian[j][at_demand], np.min(cost - mu * dsoc, axis=1)[at_demand])
+        np.testing.assert_array_equal(s.feasible[at_demand], finite.any(axis=1)[at_demand])
+        np.testing.assert_array_equal(s.max_charge[at_demand],
+                                      np.where(finite, dsoc, -np.inf).max(axis=1)[at_demand])
+
+
+def test_modes_shared_between_keys_are_evaluated_once(monkeypatch, short_cycle):
+    import hevpg_modes.screening.modes_cache as mc
+    import hevpg_modes.screening.run as run_mod
+
+    calls = []
+    real = mc.mode_summary
+
+    def counting(mode, *a, **kw):
+        calls.append(mode)
+        return real(mode, *a, **kw)
+
+    monkeypatch.setattr(mc, "mode_summary", counting)
+    monkeypatch.setattr(run_mod, "_KEY_CHUNK", 1)  # one key per task: modes shared by keys span tasks
+    res = screen(make_screen_spec(2, layouts=(0, 57), max_clutches=2), [short_cycle], top=2, presets=False)
+    n_mode_uses = sum(len(key_modes(k, component_inertias(), 3)) for k in res.space.distinct_keys())
+    assert len(calls) == res.counts["distinct_modes"] < n_mode_uses
+
+
+def test_presets_ranked_and_saving_columns(short_cycle, tmp_path):
+    from hevpg_modes.errors import DPOptionError
+    from hevpg_modes.outputs.screening import write_screen
+
+    one = screen(make_screen_spec(1, mg2_on_output=True, disconnects=True), [short_cycle], top=3, rank_presets=True)
+    (preset,) = one.presets
+    assert preset["name"] == "1PG-1" and preset["in_space"] and preset["rank_certified"]
+    row = one.rows[preset["rank"] - 1]
+    assert row["evaluated"] and row["total_fuel_g"] == pytest.approx(preset["total_fuel_g"], rel=1e-9)
+    assert all(r["total_fuel_g"] < preset["total_fuel_g"] * (1 + 1e-9) for r in one.rows[: preset["rank"] - 1])
+    best = one.rows[0]
+    assert best["saving_vs_presets_pct"] == pytest.approx(
+        100 * (preset["total_fuel_g"] - best["total_fuel_g"]) / preset["total_fuel_g"])
+    assert best["saving_vs_fewer_pct"] is None
+    write_screen(one, tmp_path, plots=False)
+    ref = json.loads((tmp_path / "screen.json").read_text())
+    assert ref["presets"][0]["name"] == "1PG-1" and "saving_vs_presets_pct" in ref["rows"][0]
+
+    spec2 = make_screen_spec(2, layouts=(0, 57, 120), max_clutches=1)
+    two = screen(spec2, [short_cycle], top=3, compare_with=tmp_path / "screen.json")
+    assert two.fewer["total_fuel_g"] == pytest.approx(best["total_fuel_g"])
+    for r in two.top():
+        if r["status"] == "ok":
+            assert r["saving_vs_fewer_pct"] == pytest.approx(
+                100 * (best["total_fuel_g"] - r["total_fuel_g"]) / best["total_fuel_g"])
+    with pytest.raises(DPOptionError, match="needs 0"):
+        screen(make_screen_spec(1, mg2_on_output=True), [short_cycle], compare_with=tmp_path / "screen.json")

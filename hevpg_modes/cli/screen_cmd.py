@@ -44,6 +44,12 @@ def register(subparsers) -> None:
     p.add_argument("--top", type=int, default=20, help="certified top N rows (default 20)")
     p.add_argument("--soc-final", choices=("sustain", "free"), default="sustain", help="final-SoC condition")
     p.add_argument("--shift-cost", type=float, default=0.0, help="fixed cost per change of mode [g]")
+    p.add_argument("--compare-with", default=None, metavar="FILE",
+                   help="screen.json of the space with one gear fewer: the 'vs fewer' saving column")
+    p.add_argument("--no-presets", action="store_true",
+                   help="do not DP the bundled presets of the gear count (no 'vs presets' column)")
+    p.add_argument("--rank-presets", action="store_true",
+                   help="DP every design that could beat a preset, so that the presets' ranks are exact")
     p.add_argument("--out", default=None, help="folder: results CSV, top topologies, plots (and resume files)")
     run_on = p.add_mutually_exclusive_group()
     run_on.add_argument("--workers", type=int, default=None, help="worker processes (default 1: this process)")
@@ -70,20 +76,41 @@ def _client(address):
     return Client(address)
 
 
+def _pct(value) -> str:
+    return "-" if value is None else f"{value:+.2f}"
+
+
 def _print_table(res) -> None:
     rows = res.top()
     names = res.cycles
-    head = f"{'rank':>4} {'status':<10} {'fuel g':>9} {'gap %':>6} {'PGs':>3} {'cl':>2} {'short s':>7} {'types':<18} design (members)"
+    per_cycle = len(names) > 1
+    head = (f"{'rank':>4} {'status':<10} {'fuel g':>9}" + "".join(f" {nm[:9]:>9}" for nm in names if per_cycle)
+            + f" {'vs pre%':>7} {'vs n-1%':>7} {'gap %':>6} {'PGs':>3} {'cl':>2} {'short s':>7} {'types':<18}"
+            " design (members)")
     print(f"{res.counts['designs']} designs, {res.counts['design_classes']} classes, "
           f"{res.counts['distinct_modes']} distinct modes, {res.counts['dp_runs']} DPs, "
           f"{res.counts['runtime_s']:.1f} s; cycles {', '.join(names)}")
+    for p in res.presets:
+        if not p["in_space"]:
+            where = "not in this space"
+        else:
+            where = f"rank {p['rank']}" if p["rank_certified"] else f"rank >= {p['rank']} (--rank-presets: exact)"
+        fuel = "-" if p["total_fuel_g"] is None else f"{p['total_fuel_g']:.2f} g"
+        print(f"preset {p['name']}: {fuel} ({p['status']}), {where}")
+    if res.fewer:
+        print(f"best with {res.fewer['pgs']} PG(s): {res.fewer['total_fuel_g']:.2f} g ({res.fewer['design']})")
     print(head)
     for r in rows:
         fuel = "-" if r["total_fuel_g"] is None else f"{r['total_fuel_g']:.2f}"
+        cyc = ""
+        if per_cycle:
+            vals = [r["fuel_g_by_cycle"].get(nm) for nm in names]
+            cyc = "".join(" " + ("-" if v is None else f"{v:.2f}").rjust(9) for v in vals)
         gap = "-" if r["gap_pct"] is None else f"{r['gap_pct']:.2f}"
         tie = "=" if r["tie_with_previous"] else " "
         types = ",".join(map(str, r["mode_types"]))
-        print(f"{r['rank']:>4}{tie}{r['status']:<10} {fuel:>9} {gap:>6} {r['n_pgs_effective']:>3} {r['n_clutches']:>2} "
+        print(f"{r['rank']:>4}{tie}{r['status']:<10} {fuel:>9}{cyc} {_pct(r.get('saving_vs_presets_pct')):>7} "
+              f"{_pct(r.get('saving_vs_fewer_pct')):>7} {gap:>6} {r['n_pgs_effective']:>3} {r['n_clutches']:>2} "
               f"{r['shortfall_s']:>7.0f} {types:<18} {r['design']} ({r['n_members']})")
 
 
@@ -112,7 +139,9 @@ def run(args: argparse.Namespace) -> int:
     try:
         res = screen(spec, args.cycle or ["us06"], weights=_weights(args.weights), top=args.top,
                      soc_final=args.soc_final, shift_cost_g=args.shift_cost, workers=args.workers, client=client,
-                     out_dir=args.out, progress=not args.no_progress and sys.stderr.isatty())
+                     out_dir=args.out, progress=not args.no_progress and sys.stderr.isatty(),
+                     presets=not args.no_presets, compare_with=args.compare_with,
+                     rank_presets=args.rank_presets)
     finally:
         if client is not None:
             client.close()

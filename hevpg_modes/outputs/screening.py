@@ -11,6 +11,9 @@ __all__ = ["write_screen"]
 def write_screen(result, folder, plots: bool = True) -> list[Path]:
     """Write ``screen.csv`` (one row per design class), ``screen.json``, ``top/NN.yaml`` and the plots.
 
+    ``screen.json`` is the ``--json`` object with details (weights, presets,
+    the saving columns): ``hevpg screen --compare-with`` reads it.
+
     Parameters
     ----------
     result : ScreenResult
@@ -30,7 +33,7 @@ def write_screen(result, folder, plots: bool = True) -> list[Path]:
     result.to_frame().to_csv(path, index=False)
     written.append(path)
     path = folder / "screen.json"
-    path.write_text(json.dumps(result.to_json(), indent=1, default=float))
+    path.write_text(json.dumps(result.to_json(details=True), indent=1, default=float))
     written.append(path)
     for i, row in enumerate(result.top()):
         if row["status"] == "infeasible":

@@ -9,31 +9,35 @@ are computed with the demand of the cycle as the target torque, exactly as
 some mode of the topology meets the demand; a design that meets the demand
 at every step therefore has exactly these candidates.
 
-The functions here are pure functions of picklable data (keys, cycle,
-grid name, powertrain), so they run on any executor.
+The bound and the followability test need, per step, only whether some
+candidate exists, the smallest Lagrangian value and the largest SoC gain.
+Those are the same over every grid point as over the Pareto front the DP
+keeps (a dominated point never beats the point dominating it), so
+:func:`mode_summary` reduces :func:`~hevpg_modes.mode_evaluation.evaluate_mode`'s
+grid directly, chunk by chunk: no Pareto sort, no compaction, no full-width
+candidate arrays; the values are bit-identical to those of the candidates.
+
+The functions here are pure functions of picklable data (keys, modes,
+cycles, grid name, powertrain), so they run on any executor.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import lru_cache
 
 import numpy as np
 
-from ..candidates import (  # the per-mode steps of generate_candidates
-    ModeCandidates,
-    OperatingMode,
-    _evaluate_all_steps,
-    _mode_sets,
-    resolve_grid,
-    step_demand,
-)
 from ..classify import control_relations
 from ..constants import ENG
+from ..control_grid import ControlGrid, resolve_grid
+from ..mode_evaluation import evaluate_mode
 from ..modes import MODE_TYPE_NAMES
+from ..operating_modes import OperatingMode, StepDemand, step_demand
 from ..state_keys import classify_key
 
-__all__ = ["ModeSummary", "key_modes", "relation_key", "mode_candidates", "summarise_keys", "mu_scales"]
+__all__ = ["ModeSummary", "key_modes", "relation_key", "mode_summary", "mode_cost", "key_relations", "summarise_modes",
+           "summarise_keys", "mu_scales"]
 
 #: Multipliers of the Lagrangian bound, as multiples of the equivalence rate (sustain: any >= 1 is valid).
 _MU_SCALES = tuple(float(x) for x in np.geomspace(1.0, 4.0, 16))
@@ -115,27 +119,6 @@ def key_modes(key: tuple, inertias: tuple, max_dof: int) -> tuple:
     return tuple(out)
 
 
-def mode_candidates(mode: OperatingMode, powertrain, demand, grid, chunk_points: int = 2_000_000) -> ModeCandidates:
-    """Pareto-reduced candidates of one mode at every step, the demand as target.
-
-    Parameters
-    ----------
-    mode : OperatingMode
-    powertrain : Powertrain
-    demand : StepDemand
-    grid : ControlGrid
-    chunk_points : int
-
-    Returns
-    -------
-    ModeCandidates
-    """
-    t_dem = demand.output_torque_demand_nm
-    blocks = _evaluate_all_steps(mode, powertrain, demand.output_speed_rad_s, t_dem.copy(), t_dem < 0.0, grid,
-                                 chunk_points)
-    return _mode_sets([mode], [blocks], [], True, False, demand.output_speed_rad_s)[0]
-
-
 @dataclass(frozen=True)
 class ModeSummary:
     """What the bound and the followability test need of one mode on one cycle.
@@ -155,18 +138,168 @@ class ModeSummary:
     max_charge: np.ndarray
 
 
-def _summary(mc: ModeCandidates, dt: float, capacity_j: float, mus: np.ndarray) -> ModeSummary:
-    fuel = mc.data["fuel_rate_g_s"]
-    power = mc.data["battery_power_w"]
+def _points_per_row(mode: OperatingMode, grid: ControlGrid) -> int:
+    """Grid points of one step (traction), as ``generate_candidates`` chunks them."""
+    ns, m = mode.n_free_speeds, mode.n_free_torques
+    n_s = 1 if ns == 0 else (grid.n_speed if ns == 1 else grid.n_speed ** 2)
+    n_t = 1 if m == 0 else (grid.n_torque if m == 1 else grid.n_torque_2d ** 2)
+    return n_s * n_t
+
+
+def mode_cost(mode: OperatingMode, grid: ControlGrid) -> int:
+    """Relative evaluation cost of a mode (grid points per step, traction plus braking levels).
+
+    Parameters
+    ----------
+    mode : OperatingMode
+    grid : ControlGrid
+
+    Returns
+    -------
+    int
+    """
+    levels = grid.n_brake_engine if mode.engine_on else grid.n_brake
+    return _points_per_row(mode, grid) * (1 + max(levels, 1))
+
+
+def _reduce_rows(summary, ks, fuel, power, dt, capacity_j, mus) -> None:
+    """Fold one chunk of grid points (rows = steps ``ks``) into ``summary`` = (feasible, lagrangian, max_charge)."""
     finite = np.isfinite(fuel)
-    dsoc = np.where(finite, -power * (dt / capacity_j), 0.0)
-    cost = np.where(finite, fuel * dt, np.inf)
-    lag = np.stack([np.min(cost - mu * dsoc, axis=1) for mu in mus])
-    return ModeSummary(finite.any(axis=1), lag, np.where(finite, dsoc, -np.inf).max(axis=1))
+    rows = np.nonzero(finite)[0]
+    if rows.size == 0:
+        return
+    cost = fuel[finite] * dt
+    dsoc = -power[finite] * (dt / capacity_j)
+    # Row-major order: the points of a row are contiguous, so reduceat reduces each row.
+    starts = np.flatnonzero(np.r_[True, rows[1:] != rows[:-1]])
+    hit = ks[rows[starts]]
+    feasible, lagrangian, max_charge = summary
+    feasible[hit] = True
+    max_charge[hit] = np.maximum.reduceat(dsoc, starts)
+    for j, mu in enumerate(mus):
+        lagrangian[j, hit] = np.minimum.reduceat(cost - mu * dsoc, starts)
+
+
+def mode_summary(mode: OperatingMode, powertrain, demand: StepDemand, grid: ControlGrid, capacity_j: float,
+                 mus, chunk_points: int = 1_000_000) -> ModeSummary:
+    """Per-step feasibility, Lagrangian minima and largest SoC gain of one mode, the demand as target.
+
+    The same grid points as ``generate_candidates`` (traction steps at the
+    demand; braking steps with every regeneration level of the mode merged),
+    reduced without building the candidate set.
+
+    Parameters
+    ----------
+    mode : OperatingMode
+    powertrain : Powertrain
+    demand : StepDemand
+        Output speed [rad/s] and torque demand [N m] of every step.
+    grid : ControlGrid
+    capacity_j : float
+        Battery capacity [J] (SoC change = -battery energy / capacity).
+    mus : sequence of float
+        Multipliers [g per unit SoC].
+    chunk_points : int
+        Grid points per call of ``evaluate_mode`` (bounds memory).
+
+    Returns
+    -------
+    ModeSummary
+    """
+    w_out = demand.output_speed_rad_s
+    t_dem = demand.output_torque_demand_nm
+    dt = float(demand.dt_s)
+    n = w_out.size
+    braking = t_dem < 0.0
+    summary = (np.zeros(n, dtype=bool), np.full((len(mus), n), np.inf), np.full(n, -np.inf))
+    fracs = np.linspace(1.0, 0.0, max(grid.n_brake_engine if mode.engine_on else grid.n_brake, 1))
+    per_row = _points_per_row(mode, grid)
+    for idx, is_brake in ((np.flatnonzero(~braking), False), (np.flatnonzero(braking), True)):
+        levels = fracs.size if is_brake else 1
+        step = max(1, chunk_points // max(per_row * levels, 1))
+        for start in range(0, idx.size, step):
+            ks = idx[start:start + step]
+            if is_brake:
+                kk = np.repeat(ks, levels)
+                res = evaluate_mode(mode, powertrain, w_out[kk], t_dem[kk], grid, brake_frac=np.tile(fracs, ks.size))
+                fuel = res["fuel_rate_g_s"].reshape(ks.size, -1)
+                power = res["battery_power_w"].reshape(ks.size, -1)
+            else:
+                res = evaluate_mode(mode, powertrain, w_out[ks], t_dem[ks], grid)
+                fuel, power = res["fuel_rate_g_s"], res["battery_power_w"]
+            _reduce_rows(summary, ks, fuel, power, dt, capacity_j, mus)
+    return ModeSummary(*summary)
+
+
+def _lean(mode: OperatingMode) -> OperatingMode:
+    """The mode without its exact (sympy) matrices: what evaluation needs, cheap to pickle."""
+    return replace(mode, relations=replace(mode.relations, speed_matrix_exact=None, torque_matrix_exact=None))
+
+
+def key_relations(keys, inertias, max_dof) -> list:
+    """Worker task: the operating modes of each key, as relation keys, and each distinct mode once.
+
+    Parameters
+    ----------
+    keys : sequence of tuple
+        Column-space keys.
+    inertias : tuple of Fraction
+        Component inertias [kg m^2].
+    max_dof : int
+
+    Returns
+    -------
+    list, dict
+        Per key: a list of ``(relation key, engine_on, mode_type)``; and
+        relation key -> the mode (without its exact matrices).
+    """
+    per_key, modes = [], {}
+    for key in keys:
+        rows = []
+        for mode in key_modes(tuple(key), tuple(inertias), int(max_dof)):
+            rk = relation_key(mode)
+            if rk not in modes:
+                modes[rk] = _lean(mode)
+            rows.append((rk, mode.engine_on, mode.mode_type))
+        per_key.append(rows)
+    return per_key, modes
+
+
+def _setup(cycles, grid_name, soc_final, powertrain):
+    from ..accounting import battery_energy_j, equivalence_g_per_j
+    from ..components.params import load_powertrain
+
+    pt = load_powertrain() if powertrain is None else powertrain
+    battery = pt.battery
+    rate = equivalence_g_per_j(battery, pt.initial_soc) * battery_energy_j(1.0, 0.0, battery)
+    mus = rate * np.asarray(mu_scales(soc_final))
+    return pt, resolve_grid(grid_name), mus, [step_demand(c, pt) for c in cycles]
+
+
+def summarise_modes(modes, cycles, grid_name, soc_final, powertrain=None) -> list:
+    """Worker task: the summaries of each mode on every cycle.
+
+    Parameters
+    ----------
+    modes : sequence of OperatingMode
+    cycles : sequence of DriveCycle
+    grid_name : str or ControlGrid
+    soc_final : {"sustain", "free"}
+    powertrain : Powertrain, optional
+        Default: the bundled thesis vehicle.
+
+    Returns
+    -------
+    list of list of ModeSummary
+        Per mode, one summary per cycle.
+    """
+    pt, grid, mus, demands = _setup(cycles, grid_name, soc_final, powertrain)
+    cap = pt.battery.capacity_j
+    return [[mode_summary(m, pt, d, grid, cap, mus) for d in demands] for m in modes]
 
 
 def summarise_keys(keys, inertias, max_dof, cycles, grid_name, soc_final, powertrain=None) -> list:
-    """Worker task: the modes of each key and their summaries on every cycle.
+    """The modes of each key and their summaries on every cycle (both tasks in one process).
 
     Parameters
     ----------
@@ -179,31 +312,13 @@ def summarise_keys(keys, inertias, max_dof, cycles, grid_name, soc_final, powert
     grid_name : str or ControlGrid
     soc_final : {"sustain", "free"}
     powertrain : Powertrain, optional
-        Default: the bundled thesis vehicle.
 
     Returns
     -------
     list
         Per key: a list of ``(relation key, engine_on, mode_type, [ModeSummary per cycle])``.
     """
-    from ..accounting import battery_energy_j, equivalence_g_per_j
-    from ..components.params import load_powertrain
-
-    pt = load_powertrain() if powertrain is None else powertrain
-    grid = resolve_grid(grid_name)
-    battery = pt.battery
-    rate = equivalence_g_per_j(battery, pt.initial_soc) * battery_energy_j(1.0, 0.0, battery)
-    mus = rate * np.asarray(mu_scales(soc_final))
-    demands = [step_demand(c, pt) for c in cycles]
-    done: dict = {}
-    out = []
-    for key in keys:
-        rows = []
-        for mode in key_modes(tuple(key), tuple(inertias), int(max_dof)):
-            rk = relation_key(mode)
-            if rk not in done:
-                done[rk] = [_summary(mode_candidates(mode, pt, d, grid), d.dt_s, battery.capacity_j, mus)
-                            for d in demands]
-            rows.append((rk, mode.engine_on, mode.mode_type, done[rk]))
-        out.append(rows)
-    return out
+    per_key, modes = key_relations(keys, inertias, max_dof)
+    order = list(modes)
+    summ = dict(zip(order, summarise_modes([modes[rk] for rk in order], cycles, grid_name, soc_final, powertrain)))
+    return [[(rk, on, mt, summ[rk]) for rk, on, mt in rows] for rows in per_key]

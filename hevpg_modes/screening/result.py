@@ -5,7 +5,7 @@ from __future__ import annotations
 import hashlib
 import json
 import pickle
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -14,6 +14,9 @@ __all__ = ["ScreenResult", "build_rows", "ResultStore", "STATUS_ORDER"]
 
 #: Ranking of the statuses: designs that follow the cycle first.
 STATUS_ORDER = {"ok": 0, "shortfall": 1, "infeasible": 2}
+#: Row fields ``to_json(details=True)`` adds.
+_DETAIL_ROW_KEYS = ("saving_vs_presets_pct", "saving_vs_fewer_pct", "mode_types", "time_per_mode_type_s",
+                    "lower_bound_g", "tie_with_previous")
 
 
 def _class_row(space, i, bounds, weighted_lb, results, names, dts, table, class_modes) -> dict:
@@ -125,6 +128,12 @@ class ScreenResult:
     space : DesignSpace
     counts : dict
         ``designs``, ``design_classes``, ``distinct_modes``, ``dp_runs``, ``runtime_s``.
+    presets : list of dict
+        The bundled presets of the gear count: fuel, status, and ``rank`` of
+        their class in this space (None: not in it), see
+        :func:`~hevpg_modes.screening.references.locate_presets`.
+    fewer : dict or None
+        The best design with one gear fewer (``compare_with``).
     """
 
     spec: object
@@ -135,6 +144,8 @@ class ScreenResult:
     rows: list
     space: object
     counts: dict
+    presets: list = field(default_factory=list)
+    fewer: dict | None = None
 
     def to_frame(self):
         """One row per design class (members joined by ``"; "``), ranked.
@@ -222,12 +233,16 @@ class ScreenResult:
         """
         return self.design(i).to_topology(self.spec.enumeration.ratios, name=f"screen-{i + 1}")
 
-    def to_json(self, k: int | None = None) -> dict:
+    def to_json(self, k: int | None = None, details: bool = False) -> dict:
         """The ``hevpg screen --json`` object (``k`` rows, default :attr:`top_k`).
 
         Parameters
         ----------
         k : int, optional
+        details : bool
+            Also ``weights``, ``presets``, ``fewer`` and, per row, the two
+            saving columns and the seconds per mode type (``screen.json`` of
+            ``--out``; ``--json`` prints the object without them).
 
         Returns
         -------
@@ -244,10 +259,16 @@ class ScreenResult:
                 "missed_wheel_energy_kj": float(row["missed_wheel_energy_kj"] or 0.0),
                 "gap_pct": row["gap_pct"], "topology": self.topology(i).to_dict(),
             })
+            if details:
+                rows[-1].update({key: row.get(key) for key in _DETAIL_ROW_KEYS})
         c = self.counts
-        return {"pgs": self.spec.n_pgs, "max_clutches": self.spec.max_clutches, "cycles": list(self.cycles),
+        out = {"pgs": self.spec.n_pgs, "max_clutches": self.spec.max_clutches, "cycles": list(self.cycles),
                 "designs": c["designs"], "design_classes": c["design_classes"], "distinct_modes": c["distinct_modes"],
                 "dp_runs": c["dp_runs"], "runtime_s": float(c["runtime_s"]), "rows": rows}
+        if details:
+            out.update(weights=list(self.weights), soc_final=self.soc_final, presets=list(self.presets),
+                       fewer=self.fewer)
+        return out
 
 
 class ResultStore:

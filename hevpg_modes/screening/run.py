@@ -25,13 +25,16 @@ import numpy as np
 
 from ..errors import DPOptionError, InfeasibleCycleError
 from .bound import class_bounds, mode_table
-from .modes_cache import summarise_keys
+from .modes_cache import key_relations, mode_cost, summarise_modes
+from .references import add_savings, fewer_gear_reference, locate_presets, preset_tasks
 from .result import ScreenResult, build_rows
 from .space import ScreenSpec, build_space
 
-__all__ = ["screen", "dp_design", "class_id"]
+__all__ = ["screen", "dp_design", "dp_topology", "class_id"]
 
 _KEY_CHUNK = 24
+#: At most this many modes per summary task (bounds the size of a result).
+_MODE_CHUNK = 64
 #: Relative tolerance of the pruning test (rounding of sums of ~1000 terms).
 _PRUNE_RTOL = 1e-9
 
@@ -66,13 +69,32 @@ def dp_design(design, ratios, cycles, grid, soc_final, shift_cost_g, powertrain=
     Returns
     -------
     dict
+        As :func:`dp_topology`.
+    """
+    return dp_topology(design.to_topology(ratios), cycles, grid, soc_final, shift_cost_g, powertrain)
+
+
+def dp_topology(topo, cycles, grid, soc_final, shift_cost_g, powertrain=None) -> dict:
+    """Worker task: ``run_dp`` of one topology on every cycle, never raising for infeasibility.
+
+    Parameters
+    ----------
+    topo : Topology
+    cycles : sequence of DriveCycle
+    grid : str
+    soc_final : {"sustain", "free"}
+    shift_cost_g : float [g]
+    powertrain : Powertrain, optional
+
+    Returns
+    -------
+    dict
         ``status`` (``ok``, ``shortfall``, ``infeasible``), ``fuel_g_by_cycle``,
         ``shortfall_s``, ``max_shortfall_nm``, ``missed_wheel_energy_kj``,
         ``time_per_mode_type_s`` and ``reason``.
     """
     from ..dp import run_dp
 
-    topo = design.to_topology(ratios)
     out = {"status": "ok", "fuel_g_by_cycle": {}, "shortfall_s": 0.0, "max_shortfall_nm": 0.0,
            "missed_wheel_energy_kj": 0.0, "time_per_mode_type_s": {}, "reason": ""}
     for cycle in cycles:
@@ -154,8 +176,34 @@ class _Runner:
             bar.close()
 
 
-def _summaries(space, cycles, grid, soc_final, powertrain, runner, store):
-    """Column-space key -> modes and summaries (from ``store`` when it has them)."""
+def _mode_chunks(modes: dict, grid, n_chunks: int) -> list:
+    """Relation keys in chunks of about equal evaluation cost, the most expensive first (load balance)."""
+    from ..control_grid import resolve_grid
+
+    g = resolve_grid(grid)
+    cost = {rk: mode_cost(m, g) for rk, m in modes.items()}
+    order = sorted(modes, key=lambda rk: (-cost[rk], rk))
+    target = max(sum(cost.values()) / max(n_chunks, 1), 1)
+    chunks, cur, acc = [], [], 0
+    for rk in order:
+        cur.append(rk)
+        acc += cost[rk]
+        if acc >= target or len(cur) >= _MODE_CHUNK:
+            chunks.append(cur)
+            cur, acc = [], 0
+    if cur:
+        chunks.append(cur)
+    return chunks
+
+
+def _summaries(space, cycles, grid, soc_final, powertrain, runner, store, n_workers):
+    """Column-space key -> modes and summaries (from ``store`` when it has them).
+
+    Two tasks: the modes of each key (exact algebra, in chunks of keys), then
+    the summaries of each distinct mode once for the whole space (in chunks
+    of about equal cost): a mode shared by keys of different chunks or
+    layouts is evaluated once.
+    """
     e = space.spec.enumeration
     from ..state_keys import component_inertias
 
@@ -165,9 +213,17 @@ def _summaries(space, cycles, grid, soc_final, powertrain, runner, store):
     if per_key is not None and set(per_key) == set(keys):
         return per_key
     chunks = [keys[i:i + _KEY_CHUNK] for i in range(0, len(keys), _KEY_CHUNK)]
-    tasks = [(ch, inertias, e.max_dof, cycles, grid, soc_final, powertrain) for ch in chunks]
-    results = runner.map(summarise_keys, tasks, "modes")
-    per_key = {k: rows for ch, res in zip(chunks, results) for k, rows in zip(ch, res)}
+    rel = runner.map(key_relations, [(ch, inertias, e.max_dof) for ch in chunks], "keys")
+    modes: dict = {}
+    for _, found in rel:
+        for rk, m in found.items():
+            modes.setdefault(rk, m)
+    mode_chunks = _mode_chunks(modes, grid, 16 * max(n_workers, 1))
+    tasks = [([modes[rk] for rk in ch], cycles, grid, soc_final, powertrain) for ch in mode_chunks]
+    summ = {rk: s for ch, res in zip(mode_chunks, runner.map(summarise_modes, tasks, "modes"))
+            for rk, s in zip(ch, res)}
+    per_key = {k: [(rk, on, mt, summ[rk]) for rk, on, mt in rows]
+               for ch, (per, _) in zip(chunks, rel) for k, rows in zip(ch, per)}
     if store is not None:
         store.save_modes(per_key)
     return per_key
@@ -182,7 +238,8 @@ def _weighted(r: dict, weights, names) -> float | None:
 
 def screen(spec: ScreenSpec, cycles=("us06",), *, weights=None, top: int = 20, soc_final: str = "sustain",
            shift_cost_g: float = 0.0, grid: str = "default", powertrain=None, executor: Executor | None = None,
-           workers: int | None = None, client=None, out_dir=None, progress: bool = False) -> ScreenResult:
+           workers: int | None = None, client=None, out_dir=None, progress: bool = False, presets: bool = True,
+           compare_with=None, rank_presets: bool = False) -> ScreenResult:
     """Certified minimum-fuel ranking of every design of a space.
 
     Parameters
@@ -214,6 +271,16 @@ def screen(spec: ScreenSpec, cycles=("us06",), *, weights=None, top: int = 20, s
         run with the same arguments reuses them (resume after an interrupt).
     progress : bool
         Progress bars on stderr.
+    presets : bool
+        Also DP the bundled presets of the gear count and find their classes
+        (``ScreenResult.presets``; the ``saving_vs_presets_pct`` column).
+    compare_with : str or Path, optional
+        ``screen.json`` of the space with one gear fewer (same cycles and
+        weights): the ``saving_vs_fewer_pct`` column.
+    rank_presets : bool
+        DP every class whose bound is below the worst preset's total, so
+        that each preset's rank is exact (``rank_certified``), not only the
+        top ``top``.
 
     Returns
     -------
@@ -231,6 +298,8 @@ def screen(spec: ScreenSpec, cycles=("us06",), *, weights=None, top: int = 20, s
     powertrain = load_powertrain() if powertrain is None else powertrain
     cycles = _load_cycles(cycles)
     weights = _check(spec, cycles, weights, top, soc_final, shift_cost_g, powertrain)
+    names = [c.name for c in cycles]
+    fewer = fewer_gear_reference(compare_with, spec.n_pgs, names, weights) if compare_with is not None else None
     store = ResultStore(out_dir, spec, cycles, weights, soc_final, shift_cost_g, grid) if out_dir else None
     own = None
     if client is not None:
@@ -241,38 +310,71 @@ def screen(spec: ScreenSpec, cycles=("us06",), *, weights=None, top: int = 20, s
     runner = _Runner(executor, progress)
     try:
         space = build_space(spec)
-        per_key = _summaries(space, cycles, grid, soc_final, powertrain, runner, store)
+        n_workers = workers or getattr(executor, "_max_workers", None) or 2
+        per_key = _summaries(space, cycles, grid, soc_final, powertrain, runner, store, n_workers)
         table, key_modes = mode_table(per_key)
         class_modes = [sorted({m for k in c.keys for m in key_modes[k]}) for c in space.classes]
         bounds = class_bounds(table, class_modes, powertrain.battery, float(powertrain.initial_soc), soc_final)
         weighted_lb = bounds.lower_bound @ np.asarray(weights)
         ok = bounds.followable & ~bounds.soc_infeasible
         order = [int(i) for i in np.lexsort((np.arange(len(space.classes)), weighted_lb)) if ok[i]]
-        names = [c.name for c in cycles]
         task_args = (spec.enumeration.ratios, cycles, grid, soc_final, shift_cost_g, powertrain)
 
+        # The presets are DP-evaluated first only when their totals extend the pruning threshold.
+        preset_runs = (_preset_runs(spec.n_pgs, task_args[1:], runner, store, weights, names)
+                       if presets and rank_presets else [])
+        floor = max([r["weighted_g"] for _, _, r in preset_runs if r["status"] == "ok" and r["weighted_g"]
+                     is not None], default=-np.inf)
         results = _branch_and_bound(space, order, weighted_lb, top, task_args, runner, store, n_batch,
-                                             weights, names)
+                                    weights, names, floor)
         short = _shortfall_fill(space, bounds, results, top, task_args, runner, store, weights, names)
         results.update(short)
+        if presets and not rank_presets:
+            preset_runs = _preset_runs(spec.n_pgs, task_args[1:], runner, store, weights, names)
     finally:
         if own is not None:
             own.shutdown()
     rows = build_rows(space, bounds, weighted_lb, results, names, weights, table, class_modes,
                       [float(c.dt_s) for c in cycles])
+    class_relations = [frozenset(table.relation_keys[m] for m in cm) for cm in class_modes]
+    found = locate_presets(preset_runs, rows, class_relations)
+    add_savings(rows, found, fewer)
     counts = {"designs": space.n_designs, "design_classes": len(space.classes), "distinct_modes": table.n_modes,
               "dp_runs": len(results), "runtime_s": time.perf_counter() - t0}
-    return ScreenResult(spec, names, weights, soc_final, top, rows, space, counts)
+    return ScreenResult(spec, names, weights, soc_final, top, rows, space, counts, found, fewer)
 
 
-def _branch_and_bound(space, order, weighted_lb, top, task_args, runner, store, n_batch, weights, names):
-    """:func:`_branch_and_bound` with each result's weighted total filled in."""
+def _preset_runs(n_pgs, dp_args, runner, store, weights, names) -> list:
+    """``(name, topology, result)`` of each bundled preset of the gear count (stored for resume like classes)."""
+    tasks = preset_tasks(n_pgs)
+    done = store.load_results() if store is not None else {}
+    todo = [(name, topo) for name, topo in tasks if f"preset:{name}" not in done]
+    fresh = runner.map(dp_topology, [(topo,) + tuple(dp_args) for _, topo in todo], "presets")
+    for (name, _), r in zip(todo, fresh):
+        done[f"preset:{name}"] = r
+        if store is not None:
+            store.append_result(f"preset:{name}", r)
+    out = []
+    for name, topo in tasks:
+        r = dict(done[f"preset:{name}"])
+        r["weighted_g"] = _weighted(r, weights, names)
+        out.append((name, topo, r))
+    return out
+
+
+def _branch_and_bound(space, order, weighted_lb, top, task_args, runner, store, n_batch, weights, names,
+                      floor=-np.inf):
+    """DPs by increasing bound while the bound can beat the k-th best total (or ``floor``), weighted totals filled in.
+
+    ``floor`` (a preset's total with ``rank_presets``) keeps evaluating every
+    class whose bound is below it, so that the preset's rank is exact.
+    """
     done = store.load_results() if store is not None else {}
     results: dict = {}
     best: list = []
     pos = 0
     while pos < len(order):
-        kth = sorted(best)[top - 1] if len(best) >= top else np.inf
+        kth = max(sorted(best)[top - 1], floor) if len(best) >= top else np.inf
         batch = []
         while pos < len(order) and len(batch) < n_batch:
             i = order[pos]
