@@ -33,7 +33,7 @@ from .errors import DPOptionError, HevpgWarning, InfeasibleCycleError
 from .thesis_tables import thesis_table_3_3
 from .topology import Topology, load_topology, preset_names
 
-__all__ = ["compare_topologies", "CompareResult", "format_table"]
+__all__ = ["compare_topologies", "CompareResult", "format_table", "format_energy_table"]
 
 
 def _one(args) -> dict:
@@ -102,6 +102,21 @@ class CompareResult:
         """
         return {"cycle": self.cycle, "soc_final": self.primary, "runtime_s": self.runtime_s,
                 "results": self.results}
+
+    def energy_frame(self) -> pd.DataFrame:
+        """The energy audit of each topology's primary run, one row per topology.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Index: topology; columns :data:`~hevpg_modes.energy_audit.AUDIT_KEYS` [kJ] and ``closure`` [-]
+            (topologies that failed are left out).
+        """
+        from .energy_audit import AUDIT_KEYS
+
+        rows = {r["topology"]: {**r["energy_kj"], "closure": r["energy_closure"]}
+                for r in self.results if "energy_kj" in r}
+        return pd.DataFrame.from_dict(rows, orient="index", columns=[*AUDIT_KEYS, "closure"])
 
     def to_frame(self) -> pd.DataFrame:
         """One row per topology with the main figures.
@@ -318,3 +333,25 @@ def format_table(result: CompareResult) -> str:
     lines.append(f"saving vs {f['topology'].iloc[0]} in % (positive = less fuel); runtime {result.runtime_s:.1f} s")
     return "\n".join(lines)
 
+
+
+def format_energy_table(result: CompareResult) -> str:
+    """Where each topology's energy goes (primary run) as a text table [kJ].
+
+    Parameters
+    ----------
+    result : CompareResult
+
+    Returns
+    -------
+    str
+        One row per topology: fuel, the losses, the road load and the closure.
+    """
+    columns = ("fuel", "battery_net", "engine_loss", "mg1_loss", "mg2_loss", "battery_loss", "brakes",
+               "transitions", "aero", "rolling", "kinetic")
+    f = result.energy_frame()
+    head = f"{'topology':<10} " + " ".join(f"{c:>11}" for c in columns) + f" {'closure':>9}"
+    lines = [f"Energy audit, {result.primary} [kJ] (docs/dp.md §7)", head, "─" * len(head)]
+    for name, row in f.iterrows():
+        lines.append(f"{name:<10} " + " ".join(f"{row[c]:11.1f}" for c in columns) + f" {row['closure']:9.1e}")
+    return "\n".join(lines)

@@ -54,7 +54,7 @@ def run(args: argparse.Namespace) -> int:
     int
         Exit code (0).
     """
-    from ..compare import compare_topologies, format_table
+    from ..compare import compare_topologies, format_energy_table, format_table
     from ..outputs.compare import write_compare_outputs
 
     _check_inputs(args)
@@ -75,6 +75,8 @@ def run(args: argparse.Namespace) -> int:
         print_json(result.to_dict())
     else:
         print(format_table(result))
+        print()
+        print(format_energy_table(result))
     failed = [r for r in result.results if "error" in r]
     if failed and len(failed) == len(result.results):
         raise InfeasibleCycleError(

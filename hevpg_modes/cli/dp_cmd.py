@@ -69,6 +69,7 @@ def run(args: argparse.Namespace) -> int:
     from ..cycles import load_cycle
     from ..dp import run_dp
     from ..dp.report import shortfall_note
+    from ..energy_audit import format_audit
     from ..topology import load_topology
 
     check_options(args)
@@ -99,6 +100,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"  NOTE ({key}): {text}")
     print_key_values(totals, _JSON_KEYS[4:], width=24)
     print("  time per mode type [s]  " + ", ".join(f"{k}: {v:g}" for k, v in totals["time_per_mode_type_s"].items()))
+    print(format_audit(result.energy))
     if totals["infeasible"]:
         print(f"  demand not met at {len(totals['infeasible'])} step(s) (delivered the most torque available):")
         for item in totals["infeasible"][:20]:

@@ -165,6 +165,7 @@ def run(args: argparse.Namespace) -> int:
 def _run_one(args, shift_cost: float) -> int:
     from ..components.params import load_powertrain
     from ..cycles import load_cycle
+    from ..energy_audit import audit_json, format_audit
     from ..simulation import run_simulation
     from ..simulation.studies import check_final_drive
     from ..topology import load_topology
@@ -193,6 +194,9 @@ def _run_one(args, shift_cost: float) -> int:
     finally:
         if state["bar"] is not None:
             state["bar"].close()
+    # The audit needs the run's components and cycle, which the result does not hold.
+    audit = result.energy_audit(powertrain, cycle)
+    result.summary.update(audit_json(audit))
     summary = result.to_dict()
     folder = out_dir(args.out)
     if folder is not None:
@@ -200,9 +204,11 @@ def _run_one(args, shift_cost: float) -> int:
         every = DEFAULT_OUT_EVERY_S if args.out_every is None else args.out_every
         files = write_simulation(result, folder, stem, every, dp, topology)
         if not args.no_plots:
+            from ..plots.energy_plots import plot_energy_sankey
             from ..plots.sim_plots import plot_sim_result
 
             files += plot_sim_result(result, folder, stem)
+            files.append(plot_energy_sankey(audit, folder / f"{stem}_energy.png", title=f"energy audit: {stem}"))
         for path in files:
             log(f"wrote {path}")
     if args.json:
@@ -217,6 +223,7 @@ def _run_one(args, shift_cost: float) -> int:
         if key in summary:
             value = summary[key]
             print(f"  {key:<34} {'-' if value is None else format(value, '.4g')}")
+    print(format_audit(audit))
     return 0
 
 

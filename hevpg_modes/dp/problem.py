@@ -203,6 +203,19 @@ class DPResult:
         return dict(self.totals)
 
     @property
+    def energy(self) -> pd.Series:
+        """The energy audit [kJ] (:mod:`hevpg_modes.energy_audit`) and its ``closure`` [-].
+
+        Returns
+        -------
+        pandas.Series
+            Index: :data:`~hevpg_modes.energy_audit.AUDIT_KEYS` and ``closure``.
+        """
+        series = pd.Series(self.totals["energy_kj"], name="energy_kj", dtype=float)
+        series["closure"] = float(self.totals["energy_closure"])
+        return series
+
+    @property
     def infeasible(self) -> list[dict]:
         """Steps not met as demanded: time, shortfall and reason."""
         return list(self.totals["infeasible"])

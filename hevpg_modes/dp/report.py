@@ -7,6 +7,7 @@ import pandas as pd
 
 from ..accounting import FUEL_DENSITY_G_L, equivalent_fuel_g
 from ..candidates import CANDIDATE_FIELDS, CandidateSet
+from ..energy_audit import audit_json, dp_audit
 
 __all__ = ["FRAME_COLUMNS", "shortfall_note"]
 
@@ -190,6 +191,8 @@ def _totals(problem, frame, soc, objective) -> dict:
         "shift_cost_g": float(problem.shift_cost_g),
         "runtime_s": 0.0,
     }
+    # Where the fuel and battery energy go (docs/dp.md §7): computed once, kept in the JSON-ready totals.
+    totals.update(audit_json(dp_audit(frame, powertrain, d.grade_rad, dt)))
     if notes:
         # Only when a figure is undefined, so that ordinary totals keep their keys.
         totals["notes"] = notes

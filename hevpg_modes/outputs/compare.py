@@ -25,9 +25,11 @@ def write_compare_outputs(result, folder, powertrain=None) -> list[Path]:
     -------
     list of pathlib.Path
         The files written, in order: ``compare_<cycle>.csv``, ``.json``, one
-        ``dp_<topology>_<cycle>_<mode>.csv`` per kept frame, then the PNG plots.
+        ``dp_<topology>_<cycle>_<mode>.csv`` per kept frame, then the PNG plots (the last one the
+        stacked losses per topology, ``energy_losses_<cycle>.png``).
     """
     from ..plots.dp_plots import plot_engine_points, plot_fuel_bars, plot_timeline
+    from ..plots.energy_plots import plot_loss_bars
 
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
@@ -57,4 +59,9 @@ def write_compare_outputs(result, folder, powertrain=None) -> list[Path]:
             powertrain = load_powertrain()
         written.append(plot_engine_points(primary, powertrain.engine, folder / f"engine_points_{result.cycle}.png"))
     written.append(plot_fuel_bars(result, folder / f"fuel_bars_{result.cycle}.png"))
+    energy = result.energy_frame()
+    if len(energy):
+        written.append(plot_loss_bars({name: row for name, row in energy.iterrows()},
+                                      folder / f"energy_losses_{result.cycle}.png",
+                                      title=f"{result.cycle}, {result.primary}: losses per topology [kJ]"))
     return written

@@ -45,6 +45,9 @@ def write_dp_outputs(result, folder, powertrain, stem: str, plots: bool = True, 
     written = [frame_csv, totals_json]
     if plots:
         from ..plots.dp_plots import plot_dp_result
+        from ..plots.energy_plots import plot_energy_sankey
 
         written += plot_dp_result(result, folder, powertrain)
+        written.append(plot_energy_sankey(result.energy, folder / f"{stem}_energy.png",
+                                          title=f"energy audit: {stem}"))
     return written

@@ -39,6 +39,25 @@ class SimResult:
         """The summary (the ``hevpg simulate --json`` object)."""
         return dict(self.summary)
 
+    def energy_audit(self, powertrain, cycle) -> pd.Series:
+        """The energy audit of the run [kJ] and its ``closure`` [-] (:func:`~hevpg_modes.energy_audit.simulation_audit`).
+
+        Parameters
+        ----------
+        powertrain : Powertrain
+            The components the run used.
+        cycle : DriveCycle
+            The cycle the run drove (its grade).
+
+        Returns
+        -------
+        pandas.Series
+            Index: :data:`~hevpg_modes.energy_audit.AUDIT_KEYS` and ``closure``.
+        """
+        from ..energy_audit import simulation_audit
+
+        return simulation_audit(self, powertrain, cycle)
+
     def to_frame(self, every_s: float | None = None) -> pd.DataFrame:
         """The time series, optionally thinned to one row every ``every_s`` seconds.
 

@@ -97,7 +97,7 @@ def engine_fuel(engine, rec: dict) -> np.ndarray:
 
 def energy_balance(rec: dict, battery_power_w: np.ndarray, dt: float, engine_fuel_g: float,
                    lower_heating_value_j_kg: float, clutch_loss_j: float, kinetic_energy_final_j: float) -> dict:
-    """Energy flows over the run and the closure of the mechanical balance.
+    """Energy flows over the run and the closure of the mechanical balance (the audit's exact totals).
 
     The work is counted at mid-step speeds, which makes the balance exact for
     the explicit Euler step.

@@ -1,0 +1,310 @@
+"""Where the energy of a run goes: the energy audit of a DP or simulation run [kJ].
+
+One set of terms for both kinds of run (``docs/dp.md`` §7, ``docs/simulation.md``
+§8).  Inputs: the fuel's chemical energy (fuel mass × the engine's lower
+heating value), the net energy drawn from the battery's store, and (DP only)
+the wheel work the cycle asked for that the powertrain could not deliver.
+Outputs: engine losses, MG1 and MG2 losses (electrical and spin), battery
+internal losses, friction brakes, transitions, final-drive losses, the road
+load split into aerodynamic drag, rolling resistance and grade, and the
+change of kinetic energy.  ``engine_work`` is the engine's shaft work, an
+intermediate flow (``fuel = engine_loss + engine_work``), not summed.
+
+``closure = (inputs - outputs) / reference``, signed, with ``reference`` the
+fuel energy, or the positive wheel-energy demand of a run that burns no fuel.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from .components.battery import EnergyCountingBattery
+from .components.vehicle import STANDSTILL_SPEED_M_S
+
+__all__ = [
+    "AUDIT_KEYS",
+    "INPUT_KEYS",
+    "OUTPUT_KEYS",
+    "LOSS_KEYS",
+    "ROAD_KEYS",
+    "audit_closure",
+    "audit_json",
+    "dp_audit",
+    "simulation_audit",
+    "audit_notes",
+    "format_audit",
+]
+
+#: Energy flows of an audit [kJ], in the order they are printed.
+AUDIT_KEYS = ("fuel", "engine_loss", "engine_work", "mg1_loss", "mg2_loss", "battery_loss", "battery_net",
+              "brakes", "transitions", "final_drive", "aero", "rolling", "grade", "kinetic", "missed_demand")
+#: Flows into the powertrain (``battery_net`` negative: net charging).
+INPUT_KEYS = ("fuel", "battery_net", "missed_demand")
+#: Flows out of it (``kinetic`` and ``grade`` may be negative: returned energy).
+OUTPUT_KEYS = ("engine_loss", "mg1_loss", "mg2_loss", "battery_loss", "brakes", "transitions", "final_drive",
+               "aero", "rolling", "grade", "kinetic")
+#: The dissipative outputs, those a layout can reduce (the stacked bars of ``hevpg compare --out``).
+LOSS_KEYS = ("engine_loss", "mg1_loss", "mg2_loss", "battery_loss", "brakes", "transitions", "final_drive")
+#: What the cycle itself asks for (the same for every layout that follows it).
+ROAD_KEYS = ("aero", "rolling", "grade", "kinetic")
+
+
+def audit_closure(values, reference_kj: float) -> float:
+    """Relative, signed closure ``(inputs - outputs) / reference`` of an audit.
+
+    Parameters
+    ----------
+    values : mapping
+        The audit's flows [kJ] (:data:`INPUT_KEYS`, :data:`OUTPUT_KEYS`).
+    reference_kj : float [kJ]
+        Fuel energy, or the positive wheel-energy demand when no fuel is burnt.
+
+    Returns
+    -------
+    float [-]
+        With a zero reference, relative to the sum of all absolute flows (0 when nothing flows).
+    """
+    residual = sum(float(values[k]) for k in INPUT_KEYS) - sum(float(values[k]) for k in OUTPUT_KEYS)
+    if not reference_kj > 0:
+        # A run with neither fuel nor traction (a standing cycle): relative to what flows at all.
+        reference_kj = sum(abs(float(values[k])) for k in INPUT_KEYS + OUTPUT_KEYS)
+    return residual / reference_kj if reference_kj > 0 else 0.0
+
+
+def _series(values: dict, reference_kj: float) -> pd.Series:
+    series = pd.Series({k: float(values[k]) for k in AUDIT_KEYS}, name="energy_kj", dtype=float)
+    series["closure"] = audit_closure(series, reference_kj)
+    return series
+
+
+def audit_json(energy: pd.Series) -> dict:
+    """The ``--json`` keys of an audit.
+
+    Parameters
+    ----------
+    energy : pandas.Series
+        :func:`dp_audit` or :func:`simulation_audit`.
+
+    Returns
+    -------
+    dict
+        ``energy_kj`` (the flows [kJ]) and ``energy_closure`` [-].
+    """
+    return {"energy_kj": {k: float(energy[k]) for k in AUDIT_KEYS}, "energy_closure": float(energy["closure"])}
+
+
+def _road_terms(vehicle, speed_m_s, grade_rad):
+    """Aerodynamic, rolling and grade forces [N] at the given speeds (the model of ``road_load_force_n``)."""
+    rolling, linear, quadratic, grade_force = vehicle.road_load_terms(np.asarray(grade_rad, dtype=float))
+    v = np.asarray(speed_m_s, dtype=float)
+    moving = v > STANDSTILL_SPEED_M_S
+    return (np.broadcast_to(quadratic * v * v, v.shape), np.where(moving, rolling + linear * v, 0.0),
+            np.broadcast_to(grade_force, v.shape) + np.zeros_like(v))
+
+
+def _battery_flows(battery, soc, soc_end, terminal_w, dt):
+    """Per-step stored energy drawn, internal loss and charge not stored (the DP's overflow clip) [J]."""
+    p = np.nan_to_num(np.asarray(terminal_w, dtype=float))
+    soc = np.asarray(soc, dtype=float)
+    internal = np.nan_to_num(battery.internal_power_w(p, soc)) * dt
+    loss = internal - p * dt
+    expected = np.nan_to_num(battery.soc_change(soc, p, dt))
+    actual = np.asarray(soc_end, dtype=float) - soc
+    # Charge the SoC window could not take: the DP clips the SoC and the brakes dissipate the rest.
+    clipped = (expected > 0) & (actual < expected - 1e-12)
+    fraction = np.where(clipped, 1.0 - actual / np.where(expected > 0, expected, 1.0), 0.0)
+    not_stored = fraction * np.maximum(-internal, 0.0)
+    return internal + not_stored, loss, not_stored
+
+
+def dp_audit(frame: pd.DataFrame, powertrain, grade_rad, dt_s: float) -> pd.Series:
+    """Energy audit of a DP trajectory [kJ].
+
+    The DP is quasi-static with a lossless gearbox, so per step
+    ``Σ T ω = T_out ω_out``; the vehicle follows the cycle at the step's mean
+    speed, so ``m a v̄ dt`` telescopes to the change of kinetic energy.
+    The DP books no transition energy in its fuel (the thesis's shift
+    penalty and ``--shift-cost`` are objective terms only): ``transitions``
+    is 0.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        :attr:`DPResult.frame` (speeds [rad/s, m/s], torques [N m], powers [W], fuel rate [g/s], SoC [-]).
+    powertrain : Powertrain
+        The run's components (engine heating value, battery, vehicle).
+    grade_rad : array_like [rad]
+        Grade of every step.
+    dt_s : float [s]
+        Step length.
+
+    Returns
+    -------
+    pandas.Series
+        :data:`AUDIT_KEYS` [kJ] and ``closure`` [-].
+    """
+    f = {c: np.nan_to_num(frame[c].to_numpy(dtype=float)) for c in (
+        "engine_speed_rad_s", "engine_torque_nm", "mg1_speed_rad_s", "mg1_torque_nm", "mg2_speed_rad_s",
+        "mg2_torque_nm", "mg1_power_w", "mg2_power_w", "battery_power_w", "fuel_rate_g_s", "speed_m_s",
+        "acceleration_m_s2", "output_speed_rad_s", "output_torque_demand_nm", "brake_torque_nm", "shortfall_nm")}
+    vehicle = powertrain.vehicle
+    dt = float(dt_s)
+    fuel = float(np.sum(f["fuel_rate_g_s"]) * dt * 1e-3 * powertrain.engine.lower_heating_value_j_kg)
+    work_e = float(np.sum(f["engine_torque_nm"] * f["engine_speed_rad_s"]) * dt)
+    mg_loss = [float(np.sum(f[f"mg{i}_power_w"] - f[f"mg{i}_torque_nm"] * f[f"mg{i}_speed_rad_s"]) * dt)
+               for i in (1, 2)]
+    stored, batt_loss, not_stored = _battery_flows(powertrain.battery, frame["soc"].to_numpy(dtype=float),
+                                                   frame["soc_end"].to_numpy(dtype=float), f["battery_power_w"], dt)
+    w_out, v = f["output_speed_rad_s"], f["speed_m_s"]
+    aero_n, rolling_n, grade_n = _road_terms(vehicle, v, grade_rad)
+    wheel_w = (aero_n + rolling_n + grade_n + vehicle.mass_kg * f["acceleration_m_s2"]) * v
+    demand_w = f["output_torque_demand_nm"] * w_out
+    values = {
+        "fuel": fuel, "engine_work": work_e, "engine_loss": fuel - work_e,
+        "mg1_loss": mg_loss[0], "mg2_loss": mg_loss[1],
+        "battery_net": float(stored.sum()), "battery_loss": float(batt_loss.sum()),
+        "brakes": float(np.sum(f["brake_torque_nm"] * w_out) * dt + not_stored.sum()),
+        "transitions": 0.0,
+        "final_drive": float(np.sum(demand_w - wheel_w) * dt),
+        "aero": float(np.sum(aero_n * v) * dt), "rolling": float(np.sum(rolling_n * v) * dt),
+        "grade": float(np.sum(grade_n * v) * dt),
+        "kinetic": float(np.sum(vehicle.mass_kg * f["acceleration_m_s2"] * v) * dt),
+        "missed_demand": float(np.sum(f["shortfall_nm"] * w_out) * dt),
+    }
+    reference = fuel if fuel > 0 else float(np.sum(np.maximum(wheel_w, 0.0)) * dt)
+    return _series({k: x / 1e3 for k, x in values.items()}, reference / 1e3)
+
+
+def _scaled_split(parts: list[np.ndarray], total: float) -> list[float]:
+    """Sums of ``parts`` scaled by one factor so that they add up to the exact ``total``."""
+    sums = [float(p.sum()) for p in parts]
+    gross = sum(abs(s) for s in sums)
+    if gross == 0:
+        return [total / len(parts)] * len(parts)
+    # The residual (mid-step speeds approximated at clutch events) is shared in proportion to |part|.
+    residual = total - sum(sums)
+    return [s + residual * abs(s) / gross for s in sums]
+
+
+def _mid(x: np.ndarray) -> np.ndarray:
+    """Mid-step values from start-of-step samples (the last step: its start value)."""
+    return 0.5 * (x + np.append(x[1:], x[-1]))
+
+
+def simulation_audit(result, powertrain, cycle) -> pd.Series:
+    """Energy audit of a forward-simulation run [kJ].
+
+    The totals come from the run's exact energy balance
+    (:func:`~hevpg_modes.simulation.summary.energy_balance`: work at mid-step
+    speeds, clutch lock-up and engine-stop losses, final kinetic energy of
+    the vehicle *and* the rotating inertias); two of them are split here
+    from the time series: the MG losses between MG1 and MG2 and the road load
+    into drag, rolling resistance and grade (at mid-step speeds taken from
+    consecutive samples, scaled to the exact total).  ``transitions`` are the
+    clutch lock-up losses and the engine stops; engine cranking is MG work and
+    the engine's losses, booked there.  The simulated vehicle meets its own
+    dynamics, so ``missed_demand`` is 0 and ``final_drive`` 0 (the road load
+    acts at the output shaft without final-drive losses).
+
+    Parameters
+    ----------
+    result : SimResult
+        The run (its ``frame`` and ``energy`` [J]).
+    powertrain : Powertrain
+        The run's components.
+    cycle : DriveCycle
+        The run's cycle (the grade of every integration step).
+
+    Returns
+    -------
+    pandas.Series
+        :data:`AUDIT_KEYS` [kJ] and ``closure`` [-].
+    """
+    from .simulation.driver import Reference
+    from .simulation.recorder import _mg_electrical
+
+    e, fr = result.energy, result.frame
+    dt = float(result.summary["dt_s"])
+    vehicle = powertrain.vehicle
+    mg_parts = []
+    for i, mg in ((1, powertrain.mg1), (2, powertrain.mg2)):
+        w_mid = _mid(fr[f"mg{i}_speed_rad_s"].to_numpy(dtype=float))
+        torque = fr[f"mg{i}_torque_nm"].to_numpy(dtype=float)
+        mg_parts.append((np.nan_to_num(_mg_electrical(mg, w_mid, torque)) - torque * w_mid) * dt)
+    mg1_loss, mg2_loss = _scaled_split(mg_parts, e["mg_losses_j"])
+    ref = Reference(cycle, vehicle, dt)
+    seg = np.asarray(ref.segment, dtype=int)[: len(fr)]
+    v = fr["speed_m_s"].to_numpy(dtype=float)
+    aero_n, rolling_n, grade_n = _road_terms(vehicle, v, np.asarray(ref.grade_rad, dtype=float)[seg])
+    to_out = vehicle.tyre_radius_m / vehicle.final_drive_ratio * _mid(fr["output_speed_rad_s"].to_numpy(dtype=float))
+    aero, rolling, grade = _scaled_split([aero_n * to_out * dt, rolling_n * to_out * dt, grade_n * to_out * dt],
+                                         e["road_load_j"])
+    terminal = fr["battery_power_w"].to_numpy(dtype=float)
+    internal = np.nan_to_num(powertrain.battery.internal_power_w(terminal, fr["soc"].to_numpy(dtype=float)))
+    battery_loss = float(np.sum(internal - terminal) * dt)
+    values = {
+        "fuel": e["fuel_j"], "engine_work": e["engine_work_j"], "engine_loss": e["fuel_j"] - e["engine_work_j"],
+        "mg1_loss": mg1_loss, "mg2_loss": mg2_loss,
+        "battery_net": e["battery_j"] + battery_loss, "battery_loss": battery_loss,
+        "brakes": e["friction_brake_j"], "transitions": e["clutch_loss_j"] + e["engine_stop_j"],
+        "final_drive": 0.0, "aero": aero, "rolling": rolling, "grade": grade,
+        "kinetic": e["kinetic_energy_final_j"], "missed_demand": 0.0,
+    }
+    reference = e["fuel_j"] if e["fuel_j"] > 0 else float(result.summary["wheel_energy_demanded_kj"]) * 1e3
+    return _series({k: float(x) / 1e3 for k, x in values.items()}, reference / 1e3)
+
+
+def audit_notes(energy: pd.Series, battery, kind: str) -> dict:
+    """Sentences that say why a term is zero or what it holds.
+
+    Parameters
+    ----------
+    energy : pandas.Series
+        The audit.
+    battery : Battery
+        The run's battery.
+    kind : {"dp", "simulation"}
+
+    Returns
+    -------
+    dict
+        Key -> sentence.
+    """
+    notes = {}
+    if type(battery) is EnergyCountingBattery:
+        notes["battery_loss"] = "0: the energy-counting battery is lossless"
+    if kind == "dp":
+        notes["transitions"] = ("0: the DP's fuel holds no transition energy (the shift penalty and the shift "
+                                "cost are objective terms only)")
+        notes["kinetic"] = "vehicle only (the DP has no rotating inertias)"
+    else:
+        notes["transitions"] = "clutch lock-up losses and engine stops (cranking is in the MG and engine terms)"
+        notes["kinetic"] = "vehicle and rotating inertias, end minus start"
+    return notes
+
+
+def format_audit(energy: pd.Series, title: str = "energy audit") -> str:
+    """A short text table of an audit: each flow [kJ] and its share of the inputs [%].
+
+    Parameters
+    ----------
+    energy : pandas.Series
+        The audit.
+    title : str
+        First line.
+
+    Returns
+    -------
+    str
+    """
+    inputs = sum(max(float(energy[k]), 0.0) for k in INPUT_KEYS)
+    lines = [f"  {title} [kJ]   (closure {float(energy['closure']):+.2e})"]
+    for key in AUDIT_KEYS:
+        value = float(energy[key])
+        if key in ("missed_demand", "final_drive") and abs(value) < 1e-6:
+            continue
+        share = f"{value / inputs * 100:6.1f}%" if inputs > 0 else ""
+        side = "in " if key in INPUT_KEYS else "   " if key == "engine_work" else "out"
+        lines.append(f"    {side} {key:<14} {value:10.1f} {share}")
+    return "\n".join(lines)
