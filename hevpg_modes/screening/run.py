@@ -315,7 +315,9 @@ def screen(spec: ScreenSpec, cycles=("us06",), *, weights=None, top: int = 20, s
         table, key_modes = mode_table(per_key)
         class_modes = [sorted({m for k in c.keys for m in key_modes[k]}) for c in space.classes]
         bounds = class_bounds(table, class_modes, powertrain.battery, float(powertrain.initial_soc), soc_final)
-        weighted_lb = bounds.lower_bound @ np.asarray(weights)
+        # A cycle of weight 0 counts for nothing, also where its bound is inf (0 * inf would be nan).
+        w = np.asarray(weights)
+        weighted_lb = np.where(w > 0, bounds.lower_bound, 0.0) @ w
         ok = bounds.followable & ~bounds.soc_infeasible
         order = [int(i) for i in np.lexsort((np.arange(len(space.classes)), weighted_lb)) if ok[i]]
         task_args = (spec.enumeration.ratios, cycles, grid, soc_final, shift_cost_g, powertrain)
