@@ -25,6 +25,8 @@ SPEED_TOL_RAD_S = 1e-3
 TORQUE_TOL_NM = 1e-3
 POWER_TOL_W = 1.0
 SOC_TOL = 1e-7
+#: The issue's convergence criterion of the single-mode test, relative to the DP on the same (fine) grid.
+SINGLE_MODE_TOLERANCE = 0.005
 
 
 def _short(seconds: int, start: int = 0) -> DriveCycle:
@@ -76,16 +78,23 @@ def test_frame_is_a_policy_frame_and_totals_have_the_dp_keys(run_40):
 
 
 def test_single_mode_from_the_dp_converges_within_half_a_percent(monkeypatch):
-    """One operating mode (input split, engine on): no integer choice, the continuous NLP against the DP."""
+    """One operating mode (input split, engine on): no integer choice, the continuous NLP against the DP.
+
+    Both on the ``fine`` grid, which also fixes the torque delivered where the demand exceeds the capability
+    (the grid's capability): the same problem for both.  Measured: NLP 21.696 g, fine DP 21.760 g (-0.29%,
+    the grid's error; docs/nlp.md section 3).
+    """
     split = next(m for m in modes_for("1PG-1") if m.engine_on and m.mode_name == "input split")
     only = [dataclasses.replace(split, index=0)]
     monkeypatch.setattr("hevpg_modes.dp.problem.modes_for", lambda topology: only)
     cycle = _short(40, start=10)
-    dp = run_dp("1PG-1", cycle)
-    nlp = run_nlp("1PG-1", cycle, slices=0, init="dp")
-    # Within 0.5% of the DP: never worse by more, and better only by the grid's error (bounded below).
-    assert nlp.totals["objective"] <= dp.totals["objective"] * 1.005, (nlp.totals["objective"], dp.totals["objective"])
+    dp = run_dp("1PG-1", cycle, grid="fine")
+    nlp = run_nlp("1PG-1", cycle, slices=0, init="dp", grid="fine")
+    # Within 0.5% of the DP, both ways.
+    assert abs(nlp.totals["objective"] / dp.totals["objective"] - 1.0) <= SINGLE_MODE_TOLERANCE, (
+        nlp.totals["objective"], dp.totals["objective"])
     assert nlp.totals["objective"] >= dp.totals["lower_bound"] * (1.0 - BOUND_TOLERANCE)
+    assert nlp.totals["missed_wheel_energy_kj"] == pytest.approx(dp.totals["missed_wheel_energy_kj"], abs=1e-6)
     assert nlp.totals["solver"]["all_succeeded"]
 
 

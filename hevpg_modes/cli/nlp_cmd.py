@@ -78,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
         from ..outputs.dp import write_dp_outputs
 
         stem = f"nlp_{topology.name}_{totals['cycle']}_{args.soc_final}_{args.init}"
-        for path in write_dp_outputs(result, folder, powertrain, stem, plots=False):
+        for path in write_dp_outputs(result, folder, powertrain, stem, plots=False, topology=topology):
             log(f"wrote {path}")
     if args.json:
         print_json(totals)

@@ -13,7 +13,7 @@ integrality of ``w`` is pushed by a penalty ``ρ Σ w (1 - w)`` or a
 Scholtes-type constraint ``Σ_m w² >= 1 - ε`` (``Σ_{m≠n} w_m w_n <= ε``),
 ``ρ`` / ``ε`` being the parameter of a homotopy.  With one mode allowed per
 step the same builder gives the fixed-mode NLP.  SoC is a state ``z_k``
-(energy drawn, kJ, relative to the slice's start) with ``z_k = z_{k-1} -
+(energy stored, kJ, relative to the slice's start) with ``z_k = z_{k-1} -
 P_k dt``.  See ``docs/nlp.md``.
 """
 
@@ -34,6 +34,9 @@ __all__ = ["RELAXATIONS", "SliceInput", "SliceNLP", "control_names", "control_bo
 RELAXATIONS = ("penalty", "scholtes", "none")
 #: The NLP's control variables are the controls divided by this [rad/s or N m].
 CONTROL_SCALE = 100.0
+#: The NLP's SoC states are the stored energy divided by this [kJ]: in kJ they span tens of thousands over the
+#: SoC window, and Ipopt took steps of ~1000 in them and cycled (docs/nlp.md section 5).
+ENERGY_SCALE_KJ = 1000.0
 
 
 @dataclass
@@ -59,7 +62,7 @@ class SliceInput:
     soc_reference : float [-]
         The cycle's SoC_0 (the thesis objective's SoC term).
     z0 : array (K,), optional
-        Initial energy drawn since the slice's start [kJ].
+        Initial energy stored since the slice's start [kJ] (negative: discharged).
     relaxation : str
         One of :data:`RELAXATIONS`.
     previous_mode : array (K,) of int, optional
@@ -138,7 +141,7 @@ class SliceNLP:
         start, _ = self.offsets[M]
         weights = x[start:start + K * M].reshape(M, K).T
         start, _ = self.offsets[M + 1]
-        return controls, weights, x[start:start + K]
+        return controls, weights, ENERGY_SCALE_KJ * x[start:start + K]
 
 
 def control_names(mode) -> list[str]:
@@ -189,6 +192,11 @@ def control_bounds(mode, powertrain, target, braking):
     return np.stack(lo, 1), np.stack(hi, 1)
 
 
+def _per_hundred(expr, lower, upper):
+    """A speed [rad/s] or torque [N m] limit row in the variables' scale (slack steps of ~1000 rad/s otherwise)."""
+    return expr / CONTROL_SCALE, lower / CONTROL_SCALE, upper / CONTROL_SCALE
+
+
 def _mode_expressions(ca, mode, powertrain, w_out, cols):
     """Speeds, torques, fuel rate [g/s], battery power [W] and limit rows of one mode (vectors over the slice)."""
     rel = mode.relations
@@ -208,7 +216,7 @@ def _mode_expressions(ca, mode, powertrain, w_out, cols):
               MG2: (powertrain.mg2.min_speed_rad_s, powertrain.mg2.max_speed_rad_s)}
     for i, w in speeds.items():
         if COMPONENTS[i] not in rel.free_speeds and np.any(S[i, 1:] != 0.0):
-            limits.append((w, *bounds[i]))
+            limits.append(_per_hundred(w, *bounds[i]))
     power = 0.0
     for i, motor in ((MG1, powertrain.mg1), (MG2, powertrain.mg2)):
         if i not in speeds:
@@ -216,15 +224,15 @@ def _mode_expressions(ca, mode, powertrain, w_out, cols):
         t = torques.get(i, 0.0)
         if i in torques:
             if COMPONENTS[i] not in rel.free_torques:
-                limits.append((t, -motor.max_torque_nm_abs, motor.max_torque_nm_abs))
+                limits.append(_per_hundred(t, -motor.max_torque_nm_abs, motor.max_torque_nm_abs))
             limits.append((t * speeds[i] / 1e3, -motor.max_power_w / 1e3, motor.max_power_w / 1e3))
         power = power + motor_electrical_power_w(ca, motor, speeds[i], t)
     fuel = 0.0
     if mode.engine_on and ENG in torques:
         t, w = torques[ENG], speeds[ENG]
         if COMPONENTS[ENG] not in rel.free_torques:
-            limits.append((t, 0.0, eng.max_torque_cap_nm))
-        limits.append((t - engine_polynomial_torque_nm(eng, w), -np.inf, 0.0))
+            limits.append(_per_hundred(t, 0.0, eng.max_torque_cap_nm))
+        limits.append(_per_hundred(t - engine_polynomial_torque_nm(eng, w), -np.inf, 0.0))
         if eng.max_power_w is not None:
             limits.append((t * w / 1e3, -np.inf, eng.max_power_w / 1e3))
         fuel = engine_fuel_rate_g_s(ca, eng, w, t)
@@ -324,18 +332,19 @@ def build_slice_nlp(ca, data: SliceInput, ipopt_options: dict | None = None) -> 
     ubx.append(allowed.astype(float).T.ravel())
     x0.append(np.where(one, allowed.astype(float), np.clip(data.w0, 0.0, 1.0) * allowed).T.ravel())
     n += K * M
-    z = ca.SX.sym("z", K)
-    xs.append(z)
+    z_scaled = ca.SX.sym("z", K)
+    xs.append(z_scaled)
+    z = ENERGY_SCALE_KJ * z_scaled
     offsets.append((n, 1))
     z_lo = np.full(K, (battery.soc_min - data.soc0) * capacity_kj)
     z_hi = np.full(K, (battery.soc_max - data.soc0) * capacity_kj)
     if data.objective == "sustain":
         z_lo[-1] = max(z_lo[-1], (data.soc_target - data.soc0) * capacity_kj)
-    lbx.append(z_lo)
-    ubx.append(z_hi)
-    x0.append(np.clip(data.z0 if data.z0 is not None else np.zeros(K), z_lo, z_hi))
+    lbx.append(z_lo / ENERGY_SCALE_KJ)
+    ubx.append(z_hi / ENERGY_SCALE_KJ)
+    x0.append(np.clip(data.z0 if data.z0 is not None else np.zeros(K), z_lo, z_hi) / ENERGY_SCALE_KJ)
     power_kw = power_k / 1e3
-    g.append((z - ca.vertcat(0.0, z[:-1]) + data.dt * power_kw, 0.0, 0.0))
+    g.append((z_scaled - ca.vertcat(0.0, z_scaled[:-1]) + data.dt * power_kw / ENERGY_SCALE_KJ, 0.0, 0.0))
     extra = {}
     if data.objective == "thesis":
         extra["discharge"] = ca.SX.sym("discharge", K)

@@ -25,12 +25,16 @@ class NLPResult:
     totals : dict
         The DP's keys plus ``solver`` (per-slice status, iterations, time) and ``constraint_violation``.
     initial_totals : dict
-        Totals of the initial guess evaluated the same way (None for ``zero``).
+        The DP's totals with ``--init dp`` (None otherwise).
+    modes : tuple of OperatingMode
+        The operating modes ``operating_mode`` indexes (as ``DPResult.modes``: the policy's provenance
+        reads their clutch states).
     """
 
     frame: pd.DataFrame
     totals: dict
     initial_totals: dict | None = field(default=None, repr=False)
+    modes: tuple = field(default=(), repr=False)
 
     def to_dict(self) -> dict:
         """The totals (JSON-ready)."""

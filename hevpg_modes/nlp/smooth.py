@@ -14,11 +14,14 @@ from ..components.engine import WillansEngine
 from ..components.motor import LossModelMotor
 from ..errors import ComponentError, HevpgError
 
-__all__ = ["ABS_SMOOTHING_RAD_S", "require_casadi", "check_smooth_models", "engine_fuel_rate_g_s",
+__all__ = ["ABS_SMOOTHING_RAD_S", "EFFICIENCY_BLEND_RAD_S", "require_casadi", "check_smooth_models", "engine_fuel_rate_g_s",
            "engine_polynomial_torque_nm", "motor_electrical_power_w"]
 
 #: ε of the smoothed ``|ω| ≈ sqrt(ω² + ε²)`` in the MG iron loss [rad/s]; error <= k_i ε (2.6 W for MG2).
 ABS_SMOOTHING_RAD_S = 1.0
+#: Width of the tanh blend of the Willans efficiency's two curvatures about its peak [rad/s]; the largest
+#: efficiency error it makes is 2.1e-5 (0.005% of the peak efficiency), 11 rad/s from the peak.
+EFFICIENCY_BLEND_RAD_S = 10.0
 
 
 def require_casadi():
@@ -86,8 +89,10 @@ def engine_fuel_rate_g_s(ca, engine: WillansEngine, speed, torque):
     casadi.SX [g/s]
     """
     offset = speed - engine.indicated_efficiency_peak_speed_rad_s
-    curvature = ca.if_else(offset < 0, engine.indicated_efficiency_curvature_low_s2_rad2,
-                           engine.indicated_efficiency_curvature_high_s2_rad2)
+    low, high = engine.indicated_efficiency_curvature_low_s2_rad2, engine.indicated_efficiency_curvature_high_s2_rad2
+    # The exact curvature jumps at the peak (C^1 only); Ipopt's Newton steps cycled across that kink for
+    # thousands of iterations, so the jump is blended over +-EFFICIENCY_BLEND_RAD_S (C-infinity).
+    curvature = low + (high - low) * 0.5 * (1.0 + ca.tanh(offset / EFFICIENCY_BLEND_RAD_S))
     efficiency = engine.indicated_efficiency_peak - curvature * offset * offset
     loss = engine.loss_torque_nm + speed * (engine.loss_torque_linear_nm_s_rad
                                             + engine.loss_torque_quadratic_nm_s2_rad2 * speed)

@@ -87,12 +87,16 @@ def _solve_stages(ca, data: SliceInput, stages, ipopt_options):
 
 
 def _initial_energy_kj(problem, weights, controls, rows, soc0):
-    """Energy drawn since the slice's start [kJ] along the initial guess (the SoC states' start values)."""
+    """Energy stored since the slice's start [kJ] (negative when discharged) along the initial guess.
+
+    The start values of the SoC states ``z = (SoC - SoC_0) C``: an initial point
+    that meets the SoC dynamics, so that Ipopt starts feasible where the guess is.
+    """
     cs = problem.candidates
     mode_seq = np.argmax(weights[rows], axis=1)
     values = evaluate_schedule(problem.modes, problem.powertrain, _rows_demand(cs.demand, rows), mode_seq,
                                [c[rows] for c in controls], soc0)
-    return -(values["soc"][1:] - soc0) * problem.battery.capacity_j / 1e3
+    return (values["soc"][1:] - soc0) * problem.battery.capacity_j / 1e3
 
 
 def _rows_demand(demand, rows):
@@ -239,4 +243,4 @@ def _result(problem, mode_seq, solved, records, dp_result, init, relaxation, sli
     if dp_result is not None:
         totals["dp"] = {k: dp_result.totals[k] for k in ("objective", "lower_bound", "engine_fuel_g",
                                                           "total_fuel_g", "soc_final", "mode_shifts")}
-    return NLPResult(frame, totals, dp_result.totals if dp_result is not None else None)
+    return NLPResult(frame, totals, dp_result.totals if dp_result is not None else None, tuple(problem.modes))
