@@ -1,7 +1,7 @@
 """Benchmark of the NLP route (``hevpg nlp``): one preset on US06 in 300 s slices.
 
 Run: ``python benchmarks/bench_nlp.py [--topology 2PG-1] [--init dp] [--slices 300] [--relaxation penalty]
-[--soc-final sustain] [--json]``.  Prints the time of every slice (homotopy stages and the final fixed-mode
+[--soc-final sustain] [--seconds 300] [--max-iter 3000] [--ipopt mu_strategy=adaptive ...] [--json]``.  Prints the time of every slice (homotopy stages and the final fixed-mode
 solve, Ipopt status and iterations), the total, and the result beside the DP's (objective, certified lower
 bound, fuel, final SoC, mode shifts).  Needs the optional extra: ``pip install ".[nlp]"``.
 """
@@ -13,7 +13,18 @@ import json
 import sys
 import time
 
+from hevpg_modes.cycles import DriveCycle, load_cycle
 from hevpg_modes.nlp import run_nlp
+
+
+def _option_value(text: str):
+    """An Ipopt option's value from the command line: int, float or string."""
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text
 
 
 def main(argv=None) -> int:
@@ -36,14 +47,26 @@ def main(argv=None) -> int:
     parser.add_argument("--slices", type=int, default=300)
     parser.add_argument("--relaxation", default="penalty", choices=("penalty", "scholtes", "none"))
     parser.add_argument("--soc-final", default="sustain", choices=("sustain", "free", "thesis"))
+    parser.add_argument("--seconds", type=int, default=0, help="only the cycle's first S seconds (0: all)")
+    parser.add_argument("--max-iter", type=int, default=3000, help="Ipopt iteration limit per solve")
+    parser.add_argument("--ipopt", nargs="*", default=[], metavar="KEY=VALUE", help="extra Ipopt options")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
+    cycle = load_cycle(args.cycle)
+    if args.seconds:
+        n = args.seconds + 1
+        cycle = DriveCycle(f"{cycle.name}_0_{args.seconds}", cycle.time_s[:n], cycle.speed_m_s[:n])
+    options = {"max_iter": args.max_iter}
+    for item in args.ipopt:
+        key, value = item.split("=", 1)
+        options[key] = _option_value(value)
     t0 = time.perf_counter()
-    result = run_nlp(args.topology, args.cycle, soc_final=args.soc_final, slices=args.slices, init=args.init,
-                     relaxation=args.relaxation)
+    result = run_nlp(args.topology, cycle, soc_final=args.soc_final, slices=args.slices, init=args.init,
+                     relaxation=args.relaxation, ipopt_options=options)
     wall = time.perf_counter() - t0
     t = result.totals
     row = {"topology": args.topology, "cycle": t["cycle"], "soc_final_mode": args.soc_final, "init": args.init,
+           "ipopt_options": options,
            "relaxation": args.relaxation, "slice_s": args.slices, "objective": t["objective"],
            "engine_fuel_g": t["engine_fuel_g"], "total_fuel_g": t["total_fuel_g"], "soc_final": t["soc_final"],
            "mode_shifts": t["mode_shifts"], "operating_modes_used": t["operating_modes_used"],
