@@ -19,6 +19,8 @@ __all__ = [
     "battery_energy_j",
     "equivalent_fuel_g",
     "equivalence_g_per_j",
+    "equivalent_fuel_of_energy_g",
+    "equivalent_engine_fuel_g_per_j",
 ]
 
 #: Engine efficiency of the thesis's equivalent-fuel term (eq. 3.72).
@@ -77,8 +79,33 @@ def equivalent_fuel_g(soc_initial: float, soc_final: float, battery) -> float:
     -------
     float [g]
     """
-    energy = battery_energy_j(soc_initial, soc_final, battery)
-    return energy * CHARGE_DISCHARGE_FACTOR / (EQUIVALENT_ENGINE_EFFICIENCY * FUEL_LHV_J_KG) * 1e3
+    return equivalent_fuel_of_energy_g(battery_energy_j(soc_initial, soc_final, battery))
+
+
+def equivalent_fuel_of_energy_g(energy_j):
+    """The thesis's equivalent fuel of battery energy (eq. 3.72): the one formula [g].
+
+    Parameters
+    ----------
+    energy_j : float or ndarray [J]
+        Energy drawn from the battery (negative: stored).
+
+    Returns
+    -------
+    float or ndarray [g]
+        ``E · 0.75 / (0.35 · 42 MJ/kg)``, in grams.
+    """
+    return energy_j * CHARGE_DISCHARGE_FACTOR / (EQUIVALENT_ENGINE_EFFICIENCY * FUEL_LHV_J_KG) * 1e3
+
+
+def equivalent_engine_fuel_g_per_j() -> float:
+    """Fuel per joule of engine work at the equivalent-fuel engine efficiency (35%) [g/J].
+
+    Returns
+    -------
+    float [g/J]
+    """
+    return 1e3 / (EQUIVALENT_ENGINE_EFFICIENCY * FUEL_LHV_J_KG)
 
 
 def equivalence_g_per_j(battery, soc: float) -> float:
@@ -95,4 +122,5 @@ def equivalence_g_per_j(battery, soc: float) -> float:
     -------
     float [g/J]
     """
-    return CHARGE_DISCHARGE_FACTOR / (EQUIVALENT_ENGINE_EFFICIENCY * FUEL_LHV_J_KG) * 1e3
+    # 1.0 * C is C exactly: the same floating-point value as the formula written out.
+    return equivalent_fuel_of_energy_g(1.0)

@@ -19,7 +19,6 @@ from __future__ import annotations
 import os
 import time
 import warnings
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -30,6 +29,7 @@ from .constants import THESIS_PRESETS
 from .cycles import DriveCycle, load_cycle
 from .dp import run_dp
 from .errors import DPOptionError, HevpgWarning, InfeasibleCycleError
+from .run_control import make_pool, stop_pool
 from .thesis_tables import thesis_table_3_3
 from .topology import Topology, load_topology, preset_names
 
@@ -244,8 +244,15 @@ def compare_topologies(
         workers = min(2, os.cpu_count() or 1, len(jobs))
     if workers > 1 and len(jobs) > 1:
         # Largest topologies (most clutches) first balances two workers.
-        with ProcessPoolExecutor(max_workers=workers) as pool:
+        # Workers that ignore Ctrl-C and are terminated on an interrupt (run_control), so
+        # that a stopped comparison leaves no process computing on.
+        pool = make_pool(workers)
+        try:
             outs = list(pool.map(_one, jobs))
+        except BaseException:
+            stop_pool(pool)
+            raise
+        stop_pool(pool, wait=True)
     else:
         outs = [_one(j) for j in jobs]
     # Table 3.3 is for one US06; other cycles have no thesis numbers beside them.

@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import os
 import stat
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -155,6 +156,10 @@ CASES = [
     ("dp-86-degrees", ["dp", "--topology", "2PG-1", "--grid", "coarse", "--cycle", "steep.csv"], "beyond capability"),
     ("compare-all-failed", ["compare", "--topologies", "1PG-1", "--cycle", "steep.csv", "--grid", "coarse",
                             "--workers", "1"], "every topology failed"),
+    ("nlp-out-is-a-file", ["nlp", "--topology", "1PG-1", "--cycle", "ok.csv", "--out", "afile"], "afile"),
+    ("nlp-topology-is-a-directory", ["nlp", "--topology", "readonly", "--cycle", "ok.csv"], "directory"),
+    ("compare-all-failed-out", ["compare", "--topologies", "1PG-1", "--cycle", "steep.csv", "--grid", "coarse",
+                                "--workers", "1", "--out", "cmp"], "every topology failed"),
     # simulate: options, inputs and --out before any computation, policy provenance
     ("simulate-dt-0", SIM + ["--dt", "0"], "--dt"),
     ("simulate-dt-negative", SIM + ["--dt", "-0.01"], "--dt"),
@@ -194,18 +199,31 @@ def _files(folder):
     return sorted(str(p.relative_to(folder)) for p in folder.rglob("*"))
 
 
-#: root may write into read-only folders: those cases only mean something for other users
+#: root may write into read-only folders: for root the permission check is shown the answer
+#: an ordinary user would get (os.access denies writing below "readonly/")
 _ROOT = hasattr(os, "geteuid") and os.geteuid() == 0
 
 
 def _param(case):
     name, argv, needle = case
-    marks = [pytest.mark.skipif(_ROOT, reason="root ignores folder permissions")] if "readonly" in name else []
-    return pytest.param(argv, needle, id=name, marks=marks)
+    return pytest.param(argv, needle, id=name)
+
+
+def _deny_readonly(monkeypatch):
+    real_access = os.access
+
+    def access(path, mode, *args, **kwargs):
+        if mode & os.W_OK and "readonly" in Path(path).parts:
+            return False
+        return real_access(path, mode, *args, **kwargs)
+
+    monkeypatch.setattr(os, "access", access)
 
 
 @pytest.mark.parametrize("argv, needle", [_param(c) for c in CASES])
-def test_bad_input_is_one_clean_error(workdir, capsys, argv, needle):
+def test_bad_input_is_one_clean_error(workdir, capsys, monkeypatch, argv, needle):
+    if _ROOT and any("readonly" in Path(a).parts for a in argv):
+        _deny_readonly(monkeypatch)
     before = _files(workdir)
     code = main(list(argv))
     err = capsys.readouterr().err

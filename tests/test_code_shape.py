@@ -79,3 +79,16 @@ def test_the_layering_check_sees_an_import():
     tree = ast.parse("from ..plots import dp_plots\nif TYPE_CHECKING:\n    from ..cli import main\n")
     imported = _imported(tree, PACKAGE / "dp" / "solve.py")
     assert "hevpg_modes.plots.dp_plots" in imported and "hevpg_modes.cli.main" not in imported
+
+
+def test_every_module_is_on_the_architecture_page():
+    """docs/architecture.md names every module, so the map of the package cannot go stale."""
+    page = (PACKAGE.parent / "docs" / "architecture.md").read_text(encoding="utf-8")
+    missing = []
+    for path in MODULES:
+        rel = path.relative_to(PACKAGE)
+        if path.stem.startswith("_") or rel.parts[0] == "cli":   # private helpers; the CLI is one entry (cli/)
+            continue
+        if f"`{path.stem}`" not in page and f"`{path.stem}/`" not in page:
+            missing.append(str(rel))
+    assert not missing, f"modules not named in docs/architecture.md: {missing}"

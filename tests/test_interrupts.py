@@ -47,7 +47,42 @@ def test_sigint_stops_fast_keeps_work_and_resumes(tmp_path):
     elapsed, err = _interrupt(_start(out), 2.5, signal.SIGTERM)
     assert elapsed < 2.0, err
     assert "Traceback" not in err and "error:" not in err
-    if done:
+    if done:  # only when the machine was quick enough to finish a chunk in 9 s
         assert f"resuming {out}: {len(done)} layouts already done" in err
-    assert f"{len(done)} of 504 layouts kept" in err or "layouts kept" in err
+    assert "of 504 layouts kept" in err
     assert not list(tmp_path.rglob("*.tmp"))
+
+
+def test_interrupted_run_resumes_to_the_same_rows(tmp_path):
+    """Stopped part-way (after 3 chunks), then rerun: the rows file is byte-identical to an uninterrupted run's.
+
+    The uninterrupted run's digest is the stored one of ``hevpg enumerate --pgs 2 --out`` (tests/golden/).
+    """
+    import hashlib
+    import json
+    from pathlib import Path
+
+    from hevpg_modes.enumeration import make_spec, run_enumeration
+    from hevpg_modes.outputs.enumeration import ResultWriter
+
+    spec = make_spec(2)
+    out = tmp_path / "rows.csv"
+    chunks = []
+
+    def stop_after_three(n):
+        chunks.append(n)
+        if len(chunks) == 3:
+            raise KeyboardInterrupt("test")
+
+    with pytest.raises(KeyboardInterrupt):
+        run_enumeration(spec, progress=stop_after_three, writer=ResultWriter(out, spec), keep_rows=False,
+                        chunk_size=10)
+    kept = (tmp_path / "rows.csv.partial" / "done.jsonl").read_text().splitlines()
+    assert 0 < len(kept) < 180 and not out.exists()
+
+    resumed = ResultWriter(out, spec)
+    assert len(resumed.done) == len(kept)
+    run_enumeration(spec, writer=resumed, keep_rows=False, chunk_size=10)
+    golden = json.loads((Path(__file__).parent / "golden" / "enumerate_2_rows.json").read_text())
+    assert hashlib.sha256(out.read_bytes()).hexdigest() == golden["sha256"]
+    assert not list(tmp_path.rglob("*.tmp")) and not (tmp_path / "rows.csv.partial").exists()

@@ -91,7 +91,7 @@ def table_run(prius, short_cycle, rule_frame, powertrain):
 # ----------------------------------------------------------------- gearbox model
 @pytest.mark.parametrize("layout", ["1PG-1", "test-2pg", "test-3pg"])
 def test_numeric_a_star_equals_the_thesis_route(layout):
-    """The simulation's float A* = K (Nᵀ J N)⁻¹ Kᵀ equals the foundation's A = M A_o Mᵀ route.
+    """The simulation's float A* = K (Nᵀ J N)⁻¹ Kᵀ equals the dynamics module's A = M A_o Mᵀ route.
 
     Tolerance 1e-9: float inversion of matrices with entries of order 1-10.
     """
@@ -373,9 +373,7 @@ def test_cli_needs_a_topology_or_all():
 
 # ----------------------------------------------------------------- the issue's checks, full US06 (slow)
 def _presets():
-    installed = set(preset_names())
-    return [pytest.param(p, marks=pytest.mark.skipif(p not in installed, reason=f"preset {p} not installed"), id=p)
-            for p in THESIS_PRESETS]
+    return [pytest.param(p, id=p) for p in THESIS_PRESETS]
 
 
 @pytest.fixture(scope="module")

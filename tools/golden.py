@@ -33,8 +33,10 @@ import sys
 import tempfile
 from pathlib import Path
 
+from hevpg_modes.constants import THESIS_PRESETS
+
 GOLDEN = Path(__file__).resolve().parents[1] / "tests" / "golden"
-PRESETS = ("1PG-1", "2PG-1", "2PG-2", "3PG-1", "3PG-2")
+PRESETS = THESIS_PRESETS
 #: keys whose values are wall times (or contain them), never compared
 TIMING_KEYS = {"runtime_s", "timing", "timing_s", "elapsed_s"}
 REL_TOL = 1e-9

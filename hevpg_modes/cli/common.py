@@ -2,21 +2,19 @@
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import sys
 import warnings
 from pathlib import Path
 
-import numpy as np
 from tqdm import tqdm
 
 from ..errors import HevpgWarning, InputFileError, OptionError, OutputPathError
+from ..json_text import dumps_strict
 
 __all__ = [
     "print_json",
-    "strict_json",
     "print_key_values",
     "log",
     "warn",
@@ -29,42 +27,6 @@ __all__ = [
 ]
 
 
-def _json_default(value):
-    if isinstance(value, (np.integer,)):
-        return int(value)
-    if isinstance(value, (np.floating,)):
-        return float(value)
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, Path):
-        return str(value)
-    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
-
-
-def strict_json(obj):
-    """Copy of ``obj`` in which every NaN or infinite float is None (strict JSON has neither).
-
-    Parameters
-    ----------
-    obj : object
-        Nested dicts, lists, tuples, numbers (numpy scalars and arrays included).
-
-    Returns
-    -------
-    object
-        The same structure with plain Python numbers; non-finite floats are None.
-    """
-    if isinstance(obj, dict):
-        return {k: strict_json(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [strict_json(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return strict_json(obj.tolist())
-    if isinstance(obj, (float, np.floating)):
-        return float(obj) if math.isfinite(obj) else None
-    return obj
-
-
 def print_json(obj) -> None:
     """Print ``obj`` as strict JSON on stdout (and nothing else).
 
@@ -72,10 +34,9 @@ def print_json(obj) -> None:
     ----------
     obj : object
         JSON-serialisable data; numpy scalars and arrays and paths are
-        converted, NaN and infinities become null (see :func:`strict_json`).
+        converted, NaN and infinities become null (see :func:`hevpg_modes.json_text.strict_json`).
     """
-    json.dump(strict_json(obj), sys.stdout, indent=2, default=_json_default, allow_nan=False)
-    sys.stdout.write("\n")
+    sys.stdout.write(dumps_strict(obj, indent=2) + "\n")
 
 
 def print_key_values(values: dict, keys, width: int = 24) -> None:

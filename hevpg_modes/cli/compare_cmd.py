@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from ..errors import InfeasibleCycleError
+from ..run_control import stop_on_signals
 from .common import check_input_file, check_out_dir, check_positive, log, out_dir, print_json
 
 __all__ = ["register", "run"]
@@ -58,12 +59,15 @@ def run(args: argparse.Namespace) -> int:
     from ..outputs.compare import write_compare_outputs
 
     _check_inputs(args)
-    folder = out_dir(args.out)
     log("hevpg compare: running the DP on each topology ...")
-    result = compare_topologies(args.topologies, cycle=args.cycle, vehicle=args.vehicle, grid=args.grid,
-                                repeat=args.repeat, primary=args.soc_final, workers=args.workers,
-                                keep_frames=folder is not None, shift_cost_g=args.shift_cost)
-    if folder is not None:
+    with stop_on_signals():
+        result = compare_topologies(args.topologies, cycle=args.cycle, vehicle=args.vehicle, grid=args.grid,
+                                    repeat=args.repeat, primary=args.soc_final, workers=args.workers,
+                                    keep_frames=args.out is not None, shift_cost_g=args.shift_cost)
+    failed = [r for r in result.results if "error" in r]
+    every_failed = bool(failed) and len(failed) == len(result.results)
+    if args.out is not None and not every_failed:
+        folder = out_dir(args.out)
         powertrain = None
         if args.vehicle:
             from ..components.params import load_powertrain
@@ -77,8 +81,7 @@ def run(args: argparse.Namespace) -> int:
         print(format_table(result))
         print()
         print(format_energy_table(result))
-    failed = [r for r in result.results if "error" in r]
-    if failed and len(failed) == len(result.results):
+    if every_failed:
         raise InfeasibleCycleError(
             f"every topology failed on {result.cycle} (first: {failed[0]['topology']}: {failed[0]['error']})"
         )

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from .common import log, out_dir, print_json, print_key_values
+from .common import check_input_file, check_out_dir, log, out_dir, print_json, print_key_values
 
 __all__ = ["register", "run"]
 
@@ -64,6 +64,10 @@ def run(args: argparse.Namespace) -> int:
     from ..nlp import require_casadi, run_nlp
     from ..topology import load_topology
 
+    # Inputs and --out are checked before the (minutes-long) solve, as in every command.
+    for value, what in ((args.topology, "--topology"), (args.cycle, "--cycle"), (args.vehicle, "--vehicle")):
+        check_input_file(value, what)
+    check_out_dir(args.out)
     require_casadi()
     topology = load_topology(args.topology)
     cycle = load_cycle(args.cycle)

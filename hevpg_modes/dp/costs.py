@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..accounting import CHARGE_DISCHARGE_FACTOR, EQUIVALENT_ENGINE_EFFICIENCY, FUEL_LHV_J_KG
+from ..accounting import equivalent_engine_fuel_g_per_j, equivalent_fuel_of_energy_g
 from ..candidates import CandidateSet
 
 __all__ = ["THESIS_BETA", "THESIS_FUEL_SCALE", "SHIFT_GAMMA", "BIG", "INFEASIBLE_COST"]
@@ -102,7 +102,7 @@ def _soc_change(battery, soc, power, dt):
 
 def _thesis_rate(fuel, power):
     """The thesis's ``ṁ = ṁ_engine + ṁ_eqv`` [g/s] (equivalent fuel only when discharging)."""
-    eqv = np.maximum(power, 0.0) * CHARGE_DISCHARGE_FACTOR / (EQUIVALENT_ENGINE_EFFICIENCY * FUEL_LHV_J_KG) * 1e3
+    eqv = equivalent_fuel_of_energy_g(np.maximum(power, 0.0))
     return fuel + eqv
 
 
@@ -125,7 +125,7 @@ def _penalty_scale(objective) -> float:
     if objective == "thesis":
         return THESIS_BETA[1]
     # Fuel objectives: ṡ counted as fuel at the equivalent engine efficiency [g/J].
-    return 1e3 / (EQUIVALENT_ENGINE_EFFICIENCY * FUEL_LHV_J_KG)
+    return equivalent_engine_fuel_g_per_j()
 
 
 def _interp(Vpad: np.ndarray, M: int, pos: np.ndarray, mode: np.ndarray, last: int, top_frac: float) -> np.ndarray:

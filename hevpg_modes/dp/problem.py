@@ -10,6 +10,7 @@ import numpy as np
 import pandas as pd
 
 from ..candidates import CandidateSet, ControlGrid, OperatingMode, generate_candidates, operating_modes, resolve_grid, step_demand
+from ..constants import KMH
 from ..errors import DPOptionError, InfeasibleCycleError
 from .costs import _candidate_cost, _side_by_side, _soc_change, _Steps
 
@@ -303,7 +304,7 @@ def capability_summary(candidates) -> str | None:
     t = d.time_s[bad]
     return (
         f"demand beyond capability at {bad.size} of {d.n_steps} step(s), t = {t[0]:g}-{t[-1]:g} s "
-        f"(there up to {np.max(d.speed_m_s[bad]) * 3.6:.0f} km/h, {np.max(d.wheel_power_w[bad]) / 1000:.0f} kW at "
+        f"(there up to {np.max(d.speed_m_s[bad]) * KMH:.0f} km/h, {np.max(d.wheel_power_w[bad]) / 1000:.0f} kW at "
         f"the wheels, {np.max(np.abs(d.output_torque_demand_nm[bad])):.0f} N m at the output); "
         f"first at t = {d.time_s[k]:g} s: {info.reason[k] or 'no admissible control'}"
     )

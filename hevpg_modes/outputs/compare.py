@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
+
+from ..json_text import dumps_strict
 
 __all__ = ["write_compare_outputs"]
 
@@ -38,7 +39,7 @@ def write_compare_outputs(result, folder, powertrain=None) -> list[Path]:
     result.to_frame().to_csv(table, index=False)
     written.append(table)
     summary = folder / f"compare_{result.cycle}.json"
-    summary.write_text(json.dumps(result.to_dict(), indent=2, default=float))
+    summary.write_text(dumps_strict(result.to_dict(), indent=2))
     written.append(summary)
     for name, frames in result.frames.items():
         for mode, frame in frames.items():

@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
+
+from ..json_text import dumps_strict
 
 __all__ = ["write_dp_outputs"]
 
@@ -41,7 +42,7 @@ def write_dp_outputs(result, folder, powertrain, stem: str, plots: bool = True, 
     folder.mkdir(parents=True, exist_ok=True)
     frame_csv = write_policy_csv(result.frame, folder / f"{stem}.csv", dp_result_provenance(result, topology))
     totals_json = folder / f"{stem}.json"
-    totals_json.write_text(json.dumps(result.totals, indent=2, default=float))
+    totals_json.write_text(dumps_strict(result.totals, indent=2))
     written = [frame_csv, totals_json]
     if plots:
         from ..plots.dp_plots import plot_dp_result

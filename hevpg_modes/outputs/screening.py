@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
+
+from ..json_text import dumps_strict
 
 __all__ = ["write_screen"]
 
@@ -33,7 +34,7 @@ def write_screen(result, folder, plots: bool = True) -> list[Path]:
     result.to_frame().to_csv(path, index=False)
     written.append(path)
     path = folder / "screen.json"
-    path.write_text(json.dumps(result.to_json(details=True), indent=1, default=float))
+    path.write_text(dumps_strict(result.to_json(details=True), indent=1))
     written.append(path)
     for i, row in enumerate(result.top()):
         if row["status"] == "infeasible":

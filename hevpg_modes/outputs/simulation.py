@@ -7,6 +7,8 @@ from pathlib import Path
 
 import pandas as pd
 
+from ..json_text import dumps_strict
+
 __all__ = ["write_simulation", "write_all_table", "write_policy_csv"]
 
 
@@ -60,7 +62,6 @@ def write_simulation(result, folder: Path, stem: str, every_s: float | None = No
     list of Path
         The files written.
     """
-    from ..cli.common import strict_json
 
     files = []
     csv = folder / f"{stem}.csv"
@@ -70,8 +71,7 @@ def write_simulation(result, folder: Path, stem: str, every_s: float | None = No
     result.events.to_csv(events, index=False)
     files.append(events)
     js = folder / f"{stem}.json"
-    js.write_text(json.dumps(strict_json({**result.to_dict(), "energy": result.energy}), indent=2, default=float,
-                             allow_nan=False))
+    js.write_text(dumps_strict({**result.to_dict(), "energy": result.energy}, indent=2))
     files.append(js)
     if dp_result is not None:
         from ..simulation.provenance import dp_result_provenance

@@ -15,7 +15,7 @@ from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
-from ..constants import RPM
+from ..constants import KMH, RPM
 from ..modes import MODE_TYPE_NAMES, TYPE_COLOURS
 from ._files import save_figure
 
@@ -50,7 +50,7 @@ def plot_timeline(frames: dict, path, title: str | None = None) -> Path:
     first = frames[names[0]]
     t = first["time_s"].to_numpy()
     ax_speed = figure.add_subplot(grid[0])
-    ax_speed.plot(t, first["speed_m_s"].to_numpy() * 3.6, color="black", linewidth=1.0)
+    ax_speed.plot(t, first["speed_m_s"].to_numpy() * KMH, color="black", linewidth=1.0)
     ax_speed.set_ylabel("speed [km/h]")
     figure.suptitle(title or "DP: speed, mode, SoC and cumulative fuel", fontsize=11)
     used = set()

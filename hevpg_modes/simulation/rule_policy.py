@@ -14,6 +14,7 @@ import pandas as pd
 
 from ..classify import classify_topology
 from ..components.params import load_powertrain
+from ..constants import KMH
 from ..errors import PolicyError
 from ..topology import Topology
 
@@ -119,7 +120,7 @@ def rule_policy_frame(topology: Topology, cycle, powertrain=None, settings: Rule
             if choice is None:
                 raise PolicyError(
                     f"rule policy: no operating mode of {topology.name!r} can drive step {k} (t = "
-                    f"{cycle.time_s[k]:g} s, {vm[k] * 3.6:.1f} km/h, output {wk:.0f} rad/s, demand {Tk:.0f} N m): "
+                    f"{cycle.time_s[k]:g} s, {vm[k] * KMH:.1f} km/h, output {wk:.0f} rad/s, demand {Tk:.0f} N m): "
                     f"no EV state turns at this speed within its MG limits, even without torque, and the split "
                     f"state {split.label} finds no engine operating point; use --policy dp"
                 )
