@@ -86,3 +86,43 @@ def test_interrupted_run_resumes_to_the_same_rows(tmp_path):
     golden = json.loads((Path(__file__).parent / "golden" / "enumerate_2_rows.json").read_text())
     assert hashlib.sha256(out.read_bytes()).hexdigest() == golden["sha256"]
     assert not list(tmp_path.rglob("*.tmp")) and not (tmp_path / "rows.csv.partial").exists()
+
+
+def _children(pid: int) -> list[int]:
+    path = f"/proc/{pid}/task/{pid}/children"
+    try:
+        with open(path) as fh:
+            return [int(x) for x in fh.read().split()]
+    except OSError:
+        return []
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().split()[2] != "Z"
+    except OSError:
+        return False
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+@pytest.mark.parametrize("argv", [
+    ["compare", "--workers", "2", "--grid", "coarse"],
+    ["screen", "--pgs", "2", "--clutches", "1", "--workers", "2", "--no-presets", "--no-progress"],
+], ids=["compare", "screen"])
+def test_sigterm_stops_the_command_and_its_workers(argv, tmp_path):
+    proc = subprocess.Popen([sys.executable, "-m", "hevpg_modes.cli", *argv], cwd=tmp_path,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    workers = []
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline and len(workers) < 2 and proc.poll() is None:
+        time.sleep(0.2)
+        workers = _children(proc.pid)
+    assert len(workers) >= 2, "the worker pool never started"
+    time.sleep(0.5)
+    elapsed, err = _interrupt(proc, 0.0, signal.SIGTERM)
+    assert elapsed < 2.0, err
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "interrupted" in err
+    time.sleep(0.5)
+    assert not [w for w in workers if _alive(w)], "workers still running after the command stopped"

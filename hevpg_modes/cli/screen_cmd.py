@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 
 from ..errors import OptionError
+from ..run_control import OutputLock, stop_on_signals
 from .common import check_out_dir, check_positive, log, print_json
 
 __all__ = ["register", "run"]
@@ -136,12 +138,16 @@ def run(args: argparse.Namespace) -> int:
                             links=args.links, ratio=args.ratio, max_clutches=args.clutches,
                             disconnects=args.disconnects, reach=args.reach)
     client = _client(args.scheduler) if args.scheduler else None
+    # One run per --out folder (a lock), and SIGTERM/SIGINT stop the workers too: the
+    # folder then keeps every evaluated class, and the same command resumes.
+    lock = OutputLock(args.out) if args.out else contextlib.nullcontext()
     try:
-        res = screen(spec, args.cycle or ["us06"], weights=_weights(args.weights), top=args.top,
-                     soc_final=args.soc_final, shift_cost_g=args.shift_cost, workers=args.workers, client=client,
-                     out_dir=args.out, progress=not args.no_progress and sys.stderr.isatty(),
-                     presets=not args.no_presets, compare_with=args.compare_with,
-                     rank_presets=args.rank_presets)
+        with lock, stop_on_signals():
+            res = screen(spec, args.cycle or ["us06"], weights=_weights(args.weights), top=args.top,
+                         soc_final=args.soc_final, shift_cost_g=args.shift_cost, workers=args.workers, client=client,
+                         out_dir=args.out, progress=not args.no_progress and sys.stderr.isatty(),
+                         presets=not args.no_presets, compare_with=args.compare_with,
+                         rank_presets=args.rank_presets)
     finally:
         if client is not None:
             client.close()

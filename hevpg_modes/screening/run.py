@@ -19,11 +19,12 @@ from __future__ import annotations
 
 import hashlib
 import time
-from concurrent.futures import Executor, ProcessPoolExecutor
+from concurrent.futures import Executor
 
 import numpy as np
 
 from ..errors import DPOptionError, InfeasibleCycleError
+from ..run_control import make_pool, stop_pool
 from .bound import class_bounds, mode_table
 from .modes_cache import key_relations, mode_cost, summarise_modes
 from .references import add_savings, fewer_gear_reference, locate_presets, preset_tasks
@@ -305,9 +306,10 @@ def screen(spec: ScreenSpec, cycles=("us06",), *, weights=None, top: int = 20, s
     if client is not None:
         executor = client.get_executor()
     elif executor is None and workers and workers > 1:
-        executor = own = ProcessPoolExecutor(workers)
+        executor = own = make_pool(workers)
     n_batch = max(2 * (workers or 2), 4)
     runner = _Runner(executor, progress)
+    stopped = True
     try:
         space = build_space(spec)
         n_workers = workers or getattr(executor, "_max_workers", None) or 2
@@ -333,9 +335,10 @@ def screen(spec: ScreenSpec, cycles=("us06",), *, weights=None, top: int = 20, s
         results.update(short)
         if presets and not rank_presets:
             preset_runs = _preset_runs(spec.n_pgs, task_args[1:], runner, store, weights, names)
+        stopped = False
     finally:
-        if own is not None:
-            own.shutdown()
+        # On an interrupt the workers are terminated, not waited for (run_control).
+        stop_pool(own, wait=not stopped)
     rows = build_rows(space, bounds, weighted_lb, results, names, weights, table, class_modes,
                       [float(c.dt_s) for c in cycles])
     class_relations = [frozenset(table.relation_keys[m] for m in cm) for cm in class_modes]
