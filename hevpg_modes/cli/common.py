@@ -14,6 +14,7 @@ from ..errors import HevpgWarning, InputFileError, OptionError, OutputPathError
 from ..json_text import dumps_strict
 
 __all__ = [
+    "add_layout_space_arguments",
     "print_json",
     "print_key_values",
     "log",
@@ -264,3 +265,20 @@ class Progress:
     def close(self) -> None:
         """End the bar (its line stays on stderr); calling it twice is harmless."""
         self._bar.close()
+
+
+def add_layout_space_arguments(parser) -> None:
+    """Add the options that choose a space of layouts: ``--pgs``, where the MGs may sit, ``--links``.
+
+    ``hevpg enumerate`` and ``hevpg screen`` take the same space, so they share these options.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The sub-command's parser.
+    """
+    parser.add_argument("--pgs", type=int, required=True, help="number of planetary gears (1, 2, 3)")
+    share = parser.add_mutually_exclusive_group()
+    share.add_argument("--mg2-on-output", action="store_true", help="MG2 shares the output node (required for 1 PG)")
+    share.add_argument("--either-mg-on-output", action="store_true", help="MG1 or MG2 shares the output node")
+    parser.add_argument("--links", type=int, default=0, help="exactly K permanent links between PGs (default 0)")

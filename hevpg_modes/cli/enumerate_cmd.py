@@ -14,7 +14,7 @@ from ..layouts import candidate_name, unique_layouts
 from ..modes import MODE_TYPE_NAMES, TYPE_SHORT
 from ..outputs.enumeration import ResultWriter, save_designs
 from ..run_control import OutputLock, make_pool, stop_on_signals, stop_pool
-from .common import Progress, check_out_dir, check_out_file, check_positive, log, print_json
+from .common import Progress, add_layout_space_arguments, check_out_dir, check_out_file, check_positive, log, print_json
 
 __all__ = ["register", "run"]
 
@@ -37,11 +37,7 @@ def register(subparsers) -> None:
             "docs/enumeration.md."
         ),
     )
-    p.add_argument("--pgs", type=int, required=True, help="number of planetary gears (1, 2, 3)")
-    share = p.add_mutually_exclusive_group()
-    share.add_argument("--mg2-on-output", action="store_true", help="MG2 shares the output node (required for 1 PG)")
-    share.add_argument("--either-mg-on-output", action="store_true", help="MG1 or MG2 shares the output node")
-    p.add_argument("--links", type=int, default=0, help="exactly K permanent links between PGs (default 0)")
+    add_layout_space_arguments(p)
     p.add_argument("--max-dof", type=int, default=3, help="states with dof > D are infeasible (default 3)")
     p.add_argument("--max-clutches", type=int, default=None, help="only states with at most C clutches (default: all)")
     p.add_argument(

@@ -8,7 +8,7 @@ import sys
 
 from ..errors import OptionError
 from ..run_control import OutputLock, stop_on_signals
-from .common import check_out_dir, check_positive, log, print_json
+from .common import add_layout_space_arguments, check_out_dir, check_positive, log, print_json
 
 __all__ = ["register", "run"]
 
@@ -31,11 +31,7 @@ def register(subparsers) -> None:
             "those of a DP of every design. See docs/screening.md."
         ),
     )
-    p.add_argument("--pgs", type=int, required=True, help="number of planetary gears (1, 2, 3)")
-    share = p.add_mutually_exclusive_group()
-    share.add_argument("--mg2-on-output", action="store_true", help="MG2 shares the output node (required for 1 PG)")
-    share.add_argument("--either-mg-on-output", action="store_true", help="MG1 or MG2 shares the output node")
-    p.add_argument("--links", type=int, default=0, help="exactly L permanent links between PGs (default 0)")
+    add_layout_space_arguments(p)
     p.add_argument("--clutches", type=int, default=3, help="at most K clutches per design (default 3)")
     p.add_argument("--disconnects", action="store_true",
                    help="also offer disconnect clutches (a component on its own shaft joined to its node)")
