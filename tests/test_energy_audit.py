@@ -6,6 +6,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
+from strategies import topologies
 
 from hevpg_modes.cli import main
 from hevpg_modes.components.battery import InternalResistanceBattery
@@ -15,7 +16,6 @@ from hevpg_modes.dp import run_dp
 from hevpg_modes.energy_audit import AUDIT_KEYS, INPUT_KEYS, OUTPUT_KEYS, audit_closure, format_audit
 from hevpg_modes.errors import DPOptionError, InfeasibleCycleError, PolicyError, SimulationError
 from hevpg_modes.simulation import run_simulation
-from tests.strategies import topologies
 
 #: Closure required of a DP audit and of a simulation audit [-] (issue 15).
 DP_CLOSURE = 5e-3
