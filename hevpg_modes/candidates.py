@@ -68,6 +68,8 @@ __all__ = [
     "evaluate_mode",
     "output_torque_range",
     "pareto_mask",
+    "iter_mode_chunks",
+    "points_per_row",
     "CANDIDATE_FIELDS",
 ]
 
@@ -466,28 +468,7 @@ def _evaluate_all_steps(mode, powertrain, w_out, target, braking, grid, chunk_po
     ``fuel = inf``.
     """
     n = w_out.size
-    levels_brake = grid.n_brake_engine if mode.engine_on else grid.n_brake
-    fracs = np.linspace(1.0, 0.0, max(levels_brake, 1))
-    traction = np.flatnonzero(~braking)
-    brake = np.flatnonzero(braking)
-    pieces = []  # (step indices, dict of (len, width))
-    per_row = _points_per_row(mode, grid)
-    for idx, is_brake in ((traction, False), (brake, True)):
-        if idx.size == 0:
-            continue
-        levels = fracs.size if is_brake else 1
-        rows_per_chunk = max(1, chunk_points // max(per_row * levels, 1))
-        for start in range(0, idx.size, rows_per_chunk):
-            ks = idx[start:start + rows_per_chunk]
-            if is_brake:
-                kk = np.repeat(ks, levels)
-                frac = np.tile(fracs, ks.size)
-                res = evaluate_mode(mode, powertrain, w_out[kk], target[kk], grid, brake_frac=frac)
-                # merge the levels of one step into one row
-                res = {name: a.reshape(ks.size, -1) for name, a in res.items()}
-            else:
-                res = evaluate_mode(mode, powertrain, w_out[ks], target[ks], grid)
-            pieces.append((ks, res))
+    pieces = list(iter_mode_chunks(mode, powertrain, w_out, target, braking, grid, chunk_points))
     width = max(p[1]["fuel_rate_g_s"].shape[1] for p in pieces)
     out = {}
     for name in CANDIDATE_FIELDS:
@@ -499,7 +480,59 @@ def _evaluate_all_steps(mode, powertrain, w_out, target, braking, grid, chunk_po
     return out
 
 
-def _points_per_row(mode: OperatingMode, grid: ControlGrid) -> int:
+def iter_mode_chunks(mode: OperatingMode, powertrain, w_out, target, braking, grid: ControlGrid, chunk_points: int):
+    """Evaluate one mode at every step, a chunk of steps at a time (traction steps, then braking steps).
+
+    Parameters
+    ----------
+    mode : OperatingMode
+    powertrain : Powertrain
+    w_out : ndarray [rad/s]
+        Output speed of every step.
+    target : ndarray [N m]
+        Output torque to deliver at every step.
+    braking : ndarray of bool
+        Steps that brake (their friction-brake levels are tried too).
+    grid : ControlGrid
+    chunk_points : int
+        Grid points per call of :func:`evaluate_mode` (bounds memory).
+
+    Yields
+    ------
+    ks : ndarray of int
+        The chunk's step indices.
+    res : dict of ndarray
+        :func:`evaluate_mode`'s fields, one row per step of ``ks`` (a braking
+        step's brake levels merged into its row).
+    """
+    levels_brake = grid.n_brake_engine if mode.engine_on else grid.n_brake
+    fracs = np.linspace(1.0, 0.0, max(levels_brake, 1))
+    per_row = points_per_row(mode, grid)
+    for idx, is_brake in ((np.flatnonzero(~braking), False), (np.flatnonzero(braking), True)):
+        levels = fracs.size if is_brake else 1
+        rows_per_chunk = max(1, chunk_points // max(per_row * levels, 1))
+        for start in range(0, idx.size, rows_per_chunk):
+            ks = idx[start:start + rows_per_chunk]
+            if is_brake:
+                kk = np.repeat(ks, levels)
+                res = evaluate_mode(mode, powertrain, w_out[kk], target[kk], grid, brake_frac=np.tile(fracs, ks.size))
+                yield ks, {name: a.reshape(ks.size, -1) for name, a in res.items()}
+            else:
+                yield ks, evaluate_mode(mode, powertrain, w_out[ks], target[ks], grid)
+
+
+def points_per_row(mode: OperatingMode, grid: ControlGrid) -> int:
+    """Control-grid points per step of one mode (free speeds × free torques).
+
+    Parameters
+    ----------
+    mode : OperatingMode
+    grid : ControlGrid
+
+    Returns
+    -------
+    int
+    """
     ns, m = mode.n_free_speeds, mode.n_free_torques
     n_s = 1 if ns == 0 else (grid.n_speed if ns == 1 else grid.n_speed ** 2)
     n_t = 1 if m == 0 else (grid.n_torque if m == 1 else grid.n_torque_2d ** 2)

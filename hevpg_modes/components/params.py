@@ -47,7 +47,7 @@ from .engine_map import MapEngine
 from .motor import LossModelMotor, MapMotor, MotorGenerator, thesis_mg1, thesis_mg2
 from .vehicle import Vehicle
 
-__all__ = ["Powertrain", "load_powertrain", "default_vehicle_file", "SECTIONS"]
+__all__ = ["Powertrain", "load_powertrain", "default_vehicle_file", "final_drive_conflict", "SECTIONS"]
 
 #: Top-level keys of a vehicle file.
 SECTIONS = ("initial_soc", "vehicle", "engine", "mg1", "mg2", "battery")
@@ -107,6 +107,34 @@ class Powertrain:
                 f"initial_soc ({self.initial_soc!r}) must lie in the battery's SoC window "
                 f"[{self.battery.soc_min}, {self.battery.soc_max}]"
             )
+
+
+def final_drive_conflict(topology, powertrain, used_by: str) -> str | None:
+    """Why a topology and a vehicle disagree on the final drive, or None when they agree.
+
+    A run uses one final drive: the gearbox inertias reflect the vehicle
+    through the topology's ``final_drive``, the road load and wheel speeds use
+    the vehicle's ``final_drive_ratio``.
+
+    Parameters
+    ----------
+    topology : Topology
+    powertrain : Powertrain
+    used_by : str
+        What uses them ("the DP", "the simulation"), for the message.
+
+    Returns
+    -------
+    str or None
+        A message naming both values and what to edit.
+    """
+    stated = float(topology.final_drive)
+    used = float(powertrain.vehicle.final_drive_ratio)
+    if abs(stated - used) <= 1e-9 * max(1.0, abs(used)):
+        return None
+    return (f"topology {topology.name!r} has final_drive {stated:g} but the vehicle "
+            f"({powertrain.source or 'thesis vehicle'}) has vehicle.final_drive_ratio {used:g}; {used_by} "
+            "uses one final drive: make them equal (edit the topology's final_drive or the vehicle file)")
 
 
 def _init_fields(cls) -> dict[str, dataclasses.Field]:

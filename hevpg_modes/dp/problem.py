@@ -10,6 +10,7 @@ import numpy as np
 import pandas as pd
 
 from ..candidates import CandidateSet, ControlGrid, OperatingMode, generate_candidates, operating_modes, resolve_grid, step_demand
+from ..components.params import final_drive_conflict
 from ..constants import KMH
 from ..errors import DPOptionError, InfeasibleCycleError
 from .costs import _candidate_cost, _side_by_side, _soc_change, _Steps
@@ -239,14 +240,9 @@ def _check_options(soc_final, repeat, shift_penalty, soc_target, reduce, strict)
 
 def _check_final_drive(topology, powertrain) -> None:
     """The DP uses the vehicle's final drive: refuse a topology that states another one."""
-    stated = float(topology.final_drive)
-    used = float(powertrain.vehicle.final_drive_ratio)
-    if abs(stated - used) > 1e-9 * max(1.0, abs(used)):
-        raise DPOptionError(
-            f"topology {topology.name!r} has final_drive {stated:g} but the vehicle "
-            f"({powertrain.source or 'thesis vehicle'}) has vehicle.final_drive_ratio {used:g}; the DP uses one "
-            "final drive: make them equal (edit the topology's final_drive or the vehicle file)"
-        )
+    conflict = final_drive_conflict(topology, powertrain, "the DP")
+    if conflict:
+        raise DPOptionError(conflict)
 
 
 def _load_inputs(topology, cycle, powertrain, repeat):

@@ -28,10 +28,10 @@ from functools import lru_cache
 
 import numpy as np
 
+from ..candidates import iter_mode_chunks, points_per_row
 from ..classify import control_relations
 from ..constants import ENG
 from ..control_grid import ControlGrid, resolve_grid
-from ..mode_evaluation import evaluate_mode
 from ..modes import MODE_TYPE_NAMES
 from ..operating_modes import OperatingMode, StepDemand, step_demand
 from ..state_keys import classify_key
@@ -138,14 +138,6 @@ class ModeSummary:
     max_charge: np.ndarray
 
 
-def _points_per_row(mode: OperatingMode, grid: ControlGrid) -> int:
-    """Grid points of one step (traction), as ``generate_candidates`` chunks them."""
-    ns, m = mode.n_free_speeds, mode.n_free_torques
-    n_s = 1 if ns == 0 else (grid.n_speed if ns == 1 else grid.n_speed ** 2)
-    n_t = 1 if m == 0 else (grid.n_torque if m == 1 else grid.n_torque_2d ** 2)
-    return n_s * n_t
-
-
 def mode_cost(mode: OperatingMode, grid: ControlGrid) -> int:
     """Relative evaluation cost of a mode (grid points per step, traction plus braking levels).
 
@@ -159,7 +151,7 @@ def mode_cost(mode: OperatingMode, grid: ControlGrid) -> int:
     int
     """
     levels = grid.n_brake_engine if mode.engine_on else grid.n_brake
-    return _points_per_row(mode, grid) * (1 + max(levels, 1))
+    return points_per_row(mode, grid) * (1 + max(levels, 1))
 
 
 def _reduce_rows(summary, ks, fuel, power, dt, capacity_j, mus) -> None:
@@ -210,24 +202,10 @@ def mode_summary(mode: OperatingMode, powertrain, demand: StepDemand, grid: Cont
     t_dem = demand.output_torque_demand_nm
     dt = float(demand.dt_s)
     n = w_out.size
-    braking = t_dem < 0.0
     summary = (np.zeros(n, dtype=bool), np.full((len(mus), n), np.inf), np.full(n, -np.inf))
-    fracs = np.linspace(1.0, 0.0, max(grid.n_brake_engine if mode.engine_on else grid.n_brake, 1))
-    per_row = _points_per_row(mode, grid)
-    for idx, is_brake in ((np.flatnonzero(~braking), False), (np.flatnonzero(braking), True)):
-        levels = fracs.size if is_brake else 1
-        step = max(1, chunk_points // max(per_row * levels, 1))
-        for start in range(0, idx.size, step):
-            ks = idx[start:start + step]
-            if is_brake:
-                kk = np.repeat(ks, levels)
-                res = evaluate_mode(mode, powertrain, w_out[kk], t_dem[kk], grid, brake_frac=np.tile(fracs, ks.size))
-                fuel = res["fuel_rate_g_s"].reshape(ks.size, -1)
-                power = res["battery_power_w"].reshape(ks.size, -1)
-            else:
-                res = evaluate_mode(mode, powertrain, w_out[ks], t_dem[ks], grid)
-                fuel, power = res["fuel_rate_g_s"], res["battery_power_w"]
-            _reduce_rows(summary, ks, fuel, power, dt, capacity_j, mus)
+    # The DP's own chunking (candidates.iter_mode_chunks), reduced at once instead of stored.
+    for ks, res in iter_mode_chunks(mode, powertrain, w_out, t_dem, t_dem < 0.0, grid, chunk_points):
+        _reduce_rows(summary, ks, res["fuel_rate_g_s"], res["battery_power_w"], dt, capacity_j, mus)
     return ModeSummary(*summary)
 
 

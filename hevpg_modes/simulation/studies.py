@@ -6,6 +6,7 @@ from collections.abc import Sequence
 
 import pandas as pd
 
+from ..components.params import final_drive_conflict
 from ..constants import THESIS_PRESETS
 from ..errors import SimulationError
 from ..thesis_tables import thesis_table_4_1
@@ -167,14 +168,9 @@ def check_final_drive(topology, powertrain) -> None:
     SimulationError
         Naming both values.
     """
-    stated = float(topology.final_drive)
-    used = float(powertrain.vehicle.final_drive_ratio)
-    if abs(stated - used) > 1e-9 * max(1.0, abs(used)):
-        raise SimulationError(
-            f"topology {topology.name!r} has final_drive {stated:g} but the vehicle "
-            f"({powertrain.source or 'thesis vehicle'}) has vehicle.final_drive_ratio {used:g}; the simulation "
-            "uses one final drive: make them equal (edit the topology's final_drive or the vehicle file)"
-        )
+    conflict = final_drive_conflict(topology, powertrain, "the simulation")
+    if conflict:
+        raise SimulationError(conflict)
 
 
 def simulate_all(cycle="us06", topologies: Sequence[str] | None = None, supervisor: str = "table",
