@@ -2,8 +2,9 @@
 
 Run: ``python benchmarks/bench_dp.py [--topology T] [--quick]``.  Prints
 
-1. seconds for one topology on US06 (candidates + charge-sustaining DP;
-   the classification, cached per topology, is timed separately);
+1. seconds for one topology on US06 (candidates + charge-sustaining DP,
+   physical transition costs on, the default, and off; the classification,
+   cached per topology, is timed separately);
 2. seconds for the five-topology ``hevpg compare`` (sustain and the thesis's
    accounting for each, 2 worker processes, as the CLI runs it);
 3. the speed-up against a straightforward DP over the full control grid
@@ -13,7 +14,7 @@ Run: ``python benchmarks/bench_dp.py [--topology T] [--quick]``.  Prints
    separately, the share of the Pareto reduction alone (same SoC band);
 4. peak memory (max resident set size of this process and of the workers).
 
-Targets on 2 cores: one topology <= 5 s, five <= 30 s, speed-up >= 10x,
+Targets on 2 cores: one topology <= 5 s (<= 2 s with the transition costs on), five <= 30 s, speed-up >= 10x,
 memory < 2 GB.
 """
 
@@ -33,6 +34,7 @@ from hevpg_modes.dp import modes_for, run_dp
 from hevpg_modes.topology import load_topology, preset_names
 
 TARGET_ONE_S = 5.0
+TARGET_COSTS_ON_S = 2.0  # one topology with the physical transition costs (the default)
 TARGET_FIVE_S = 30.0
 TARGET_SPEEDUP = 10.0
 
@@ -81,6 +83,11 @@ def main(argv=None) -> int:
           f"backward {tt['timing_s']['backward']:.2f} s, forward {tt['timing_s']['forward']:.2f} s)  "
           f"fuel {tt['total_fuel_g']:.2f} g, gap to the Lagrangian bound {tt['optimality_gap_pct']:.3f}%  "
           f"[target <= {TARGET_ONE_S:.0f} s: {'met' if t_one <= TARGET_ONE_S else 'NOT met'}]")
+    t_off, result_off = _best(lambda: run_dp(topology, cycle, powertrain, grid="default", transition_costs="off"),
+                              args.repeat)
+    print(f"   the same with transition costs off: {t_off:.2f} s, fuel {result_off.totals['total_fuel_g']:.2f} g; "
+          f"costs on / off {t_one / t_off:.2f}x  [target with costs on <= {TARGET_COSTS_ON_S:.0f} s: "
+          f"{'met' if t_one <= TARGET_COSTS_ON_S else 'NOT met'}]")
     print(f"   candidates: {tt['candidates_raw']} feasible grid points -> {tt['candidates_kept']} on the "
           f"Pareto fronts ({tt['candidates_raw'] / max(tt['candidates_kept'], 1):.1f}x fewer)")
 

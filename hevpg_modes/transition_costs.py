@@ -240,11 +240,12 @@ class TransitionCostModel:
 
         Parameters
         ----------
-        old_engine_on : bool
-            The old mode runs the engine.
+        old_engine_on : bool or array of bool
+            The old mode runs the engine (an array: one old mode per entry,
+            broadcast against ``after`` with ``before``).
         new_engine_on : bool or array of bool
             The new mode(s) run the engine.
-        before : sequence of 3 float [rad/s]
+        before : sequence of 3 float or arrays [rad/s]
             Old mode's engine, MG1, MG2 reference speeds (NaN: free).
         after : sequence of 3 arrays [rad/s]
             New engine, MG1, MG2 speeds of each candidate.
@@ -258,22 +259,19 @@ class TransitionCostModel:
             gives for both) [J], ``start`` (True where the change starts the engine).
         """
         new_on = np.asarray(new_engine_on, dtype=bool)
-        w_e0 = before[0]
+        old_on = np.asarray(old_engine_on, dtype=bool)
+        w_e0 = np.asarray(before[0], dtype=float)
         engine_gain = rotor_gain_j(self.inertia_kg_m2[0], w_e0, after[0])
-        if old_engine_on:
-            start = np.zeros(new_on.shape, dtype=bool)
-            crank = np.zeros(engine_gain.shape)
-        else:
-            start = new_on
-            # An engine-off mode's free engine speed is at rest (an unfuelled engine stops).
-            crank_from = w_e0 if np.isfinite(w_e0) else 0.0
-            crank_gain = engine_gain if np.isfinite(w_e0) else rotor_gain_j(self.inertia_kg_m2[0], 0.0, after[0])
-            crank = np.where(start, crank_gain + self.crank_friction_j(crank_from, after[0]), 0.0)
-            engine_gain = np.where(start, 0.0, engine_gain)
+        start = new_on & ~old_on
+        # An engine-off mode's free engine speed is at rest (an unfuelled engine stops).
+        crank_from = np.where(np.isfinite(w_e0), w_e0, 0.0)
+        crank_gain = rotor_gain_j(self.inertia_kg_m2[0], crank_from, after[0])
+        crank = np.where(start, crank_gain + self.crank_friction_j(crank_from, after[0]), 0.0)
+        engine_gain = np.where(start, 0.0, engine_gain)
         mg_gain = (rotor_gain_j(self.inertia_kg_m2[1], before[1], after[1])
                    + rotor_gain_j(self.inertia_kg_m2[2], before[2], after[2]))
         # A running engine spins itself up (engine work); otherwise the MGs supply it.
-        engine_by_mg = np.where(new_on & old_engine_on, 0.0, engine_gain)
+        engine_by_mg = np.where(new_on & old_on, 0.0, engine_gain)
         supplied = (crank + mg_gain + engine_by_mg) / self.mg_efficiency + (engine_gain - engine_by_mg)
         return {"crank": crank, "rotors": engine_gain + mg_gain, "supplied": supplied, "start": start}
 

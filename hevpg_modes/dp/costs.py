@@ -195,6 +195,7 @@ class _StageCost:
         self.ref_g = np.stack([mc.reference_speed["mg1"] for mc in cs.modes], axis=1)
         self.switch_cost = problem.shift_cost_g + _TIE_COST
         self.switch = (1.0 - np.eye(problem.n_modes)) * self.switch_cost  # [old, new]
+        self._groups = None  # penalty groups of every step, built on first use
         if self.physical:
             w_out = cs.demand.output_speed_rad_s
             self.model = TransitionCostModel.of(problem.powertrain)
@@ -210,30 +211,63 @@ class _StageCost:
         """State-only part of the stage cost at SoC ``soc``."""
         return _state_cost(self.objective, soc, self.soc0)
 
-    def transition_g(self, k: int, m_old: int, cols):
-        """Physical transition cost [g] of moving from mode ``m_old`` to each candidate ``cols`` of step ``k``."""
+    def transition_g(self, k: int, m_old, cols):
+        """Physical transition cost [g] of moving from mode ``m_old`` to each candidate ``cols`` of step ``k``.
+
+        ``m_old`` an int: shape ``(len(cols),)``; an array of old modes: shape ``(len(m_old), len(cols))``.
+        """
         st = self.steps
         after = (st.w_e[k, cols], st.w_g[k, cols], st.w_m2[k, cols])
-        return self.model.cost_g(bool(st.engine_on[m_old]), st.engine_on[st.mode[cols]], self.ref3[k, m_old], after)
+        if np.ndim(m_old) == 0:
+            return self.model.cost_g(bool(st.engine_on[m_old]), st.engine_on[st.mode[cols]], self.ref3[k, m_old],
+                                     after)
+        m_old = np.asarray(m_old)
+        before = tuple(self.ref3[k, m_old, i][:, None] for i in range(3))
+        return self.model.cost_g(st.engine_on[m_old][:, None], st.engine_on[st.mode[cols]][None, :], before, after)
 
-    def penalty(self, k: int, m_old: int, cols):
-        """Speed-dependent cost (objective units) of moving from mode ``m_old`` to each candidate ``cols``."""
+    def penalty(self, k: int, m_old, cols):
+        """Speed-dependent cost (objective units) of moving from mode ``m_old`` to each candidate ``cols``.
+
+        ``m_old`` an int or an array of old modes (then one row per old mode).
+        """
         st = self.steps
         if self.shift_penalty:
-            pen = self.pen_scale * _shift_penalty(st.w_e[k, cols], st.w_g[k, cols], self.ref_e[k, m_old],
-                                                  self.ref_g[k, m_old], self.inertia_e, self.inertia_g)
+            ref_e, ref_g = self.ref_e[k, m_old], self.ref_g[k, m_old]
+            if np.ndim(m_old):
+                ref_e, ref_g = ref_e[:, None], ref_g[:, None]
+            pen = self.pen_scale * _shift_penalty(st.w_e[k, cols], st.w_g[k, cols], ref_e, ref_g,
+                                                  self.inertia_e, self.inertia_g)
             if not self.physical:
                 return pen
             return pen + self.fuel_unit * self.transition_g(k, m_old, cols)
         return self.fuel_unit * self.transition_g(k, m_old, cols)
 
-    def penalty_key(self, k: int, m_old: int) -> tuple:
-        """Modes with equal keys at step ``k`` have equal :meth:`penalty` rows."""
-        key = tuple(np.nan_to_num(np.array([self.ref_e[k, m_old], self.ref_g[k, m_old]]), nan=np.inf))
-        if not self.physical:
-            return key
-        key_physical = tuple(self.key3[k, m_old]) + (bool(self.steps.engine_on[m_old]),)
-        return key + key_physical if self.shift_penalty else key_physical
+    def _penalty_keys(self) -> np.ndarray:
+        """Old modes with equal rows at a step have equal :meth:`penalty` rows: shape (n, M, n_key)."""
+        parts = []
+        if self.shift_penalty or not self.physical:
+            parts += [np.nan_to_num(self.ref_e, nan=np.inf), np.nan_to_num(self.ref_g, nan=np.inf)]
+        if self.physical:
+            on = np.broadcast_to(self.steps.engine_on.astype(float), self.ref_e.shape)
+            parts += [self.key3[:, :, i] for i in range(3)] + [on]
+        return np.stack(parts, axis=2)
+
+    def penalty_groups(self, k: int):
+        """Old modes of step ``k`` grouped by equal :meth:`penalty` rows.
+
+        Returns
+        -------
+        representatives : numpy.ndarray
+            One old mode per group.
+        group_of_mode : numpy.ndarray, shape (M,)
+            The group of every old mode.
+        """
+        if self._groups is None:
+            keys = self._penalty_keys()
+            # First mode with the same key as each mode, at every step (n, M).
+            first = (keys[:, :, None, :] == keys[:, None, :, :]).all(axis=3).argmax(axis=2)
+            self._groups = [np.unique(row, return_inverse=True) for row in first]
+        return self._groups[k]
 
     def with_change(self, values, k: int, m_old: int, cols):
         """``values`` plus the cost of changing from mode ``m_old`` to each candidate's mode (0 when it stays)."""

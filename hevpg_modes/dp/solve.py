@@ -6,6 +6,7 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
 
 from ..accounting import equivalent_fuel_g
 from ..errors import InfeasibleCycleError
@@ -106,19 +107,18 @@ class _Passes:
         hi_pad = max(0, int(o.max())) + 2
         Vn = self.V[k + 1]
         nv = Vn.shape[0]
-        Vp = np.full((lo_pad + nv + hi_pad, M), BIG)
-        Vp[lo_pad: lo_pad + nv] = Vn
+        # Mode-major (M, rows): each candidate reads q_u + 1 consecutive rows of its mode's column.
+        Vp = np.full((M, lo_pad + nv + hi_pad), BIG)
+        Vp[:, lo_pad: lo_pad + nv] = Vn.T
         L = int(band.last[k + 1])
         tf = float(band.top_frac[k + 1])
         if tf == 0.0:
-            Vp[lo_pad + L + 1:] = BIG  # nothing above the top row
+            Vp[:, lo_pad + L + 1:] = BIG  # nothing above the top row
         mode = self.st.mode[cols]
-        base = (o + lo_pad) * M + mode
-        flat = (np.arange(q_u) * M)[:, None] + base[None, :]
-        Vf = Vp.ravel()
-        v0 = Vf[flat]
-        v1 = Vf[flat + M]
-        val = v0 + w[None, :] * (v1 - v0)
+        window = sliding_window_view(Vp, q_u + 1, axis=1)[mode, o + lo_pad]  # (C, q_u + 1)
+        v0 = window[:, :-1]
+        v1 = window[:, 1:]
+        val = np.ascontiguousarray((v0 + w[:, None] * (v1 - v0)).T)
         if tf > 0.0:
             self._top_cell(val, Vn, mode, o, w, L, tf, q_u)
         return self.stage.candidate(k, cols)[None, :] + val
@@ -140,51 +140,66 @@ class _Passes:
             val[j[sel], sel] = BIG
 
     # -------------------------------------------------------------- backward
-    def best_per_old_mode(self, k, total, cols, q):
-        """Minimise over new modes (and the mode-change terms) for every old mode: (Q, M)."""
-        stage, M = self.stage, self.problem.n_modes
-        m = self.st.mode[cols]
-        starts = np.flatnonzero(np.r_[True, m[1:] != m[:-1]])
-        best_new = np.minimum.reduceat(total, starts, axis=1)  # (Q, M)
+    def best_per_old_mode(self, k, total, cols, q, groups=None):
+        """Minimise over new modes (and the mode-change terms) for every old mode: (Q, M).
+
+        ``groups``: the :meth:`speed_groups` of ``cols`` (physical transition costs), ``cols`` in their order.
+        """
+        stage = self.stage
+        if groups is not None:
+            group_starts, reps, rep_starts = groups
+            # min over a speed group, then + its penalty: exact (rounding is monotone).
+            tmin = np.minimum.reduceat(total, group_starts, axis=1)
+        else:
+            m = self.st.mode[cols]
+            tmin, reps, rep_starts = total, cols, np.flatnonzero(np.r_[True, m[1:] != m[:-1]])
+        best_new = np.minimum.reduceat(tmin, rep_starts, axis=1)  # (Q, M)
         if not stage.has_change_cost:
             # Staying costs nothing extra, any change the same fixed cost.
             return np.minimum(best_new, best_new.min(axis=1, keepdims=True) + stage.switch_cost)
-        vals = np.empty((q, M))
-        groups: dict = {}
-        for m_old in range(M):
-            groups.setdefault(stage.penalty_key(k, m_old), []).append(m_old)
-        if stage.physical:
-            reps, tmin, rep_starts = self._speed_groups(k, total, cols, m)
-        for olds in groups.values():
-            if stage.physical:
-                # min over a speed group, then + its penalty: exact (rounding is monotone).
-                best_pen = np.minimum.reduceat(tmin + stage.penalty(k, olds[0], reps)[None, :], rep_starts, axis=1)
-            else:
-                best_pen = np.minimum.reduceat(total + stage.penalty(k, olds[0], cols)[None, :], starts, axis=1)
-            for m_old in olds:
-                cand = best_pen + stage.switch[m_old][None, :]
-                cand[:, m_old] = best_new[:, m_old]
-                vals[:, m_old] = cand.min(axis=1)
-        return vals
+        return np.minimum(best_new, self._best_change(k, tmin, reps, rep_starts) + stage.switch_cost)
 
-    def _speed_groups(self, k, total, cols, m):
-        """The candidates of step ``k`` grouped by mode and (engine, MG1, MG2) speeds, the groups' minima.
+    def _best_change(self, k, tmin, reps, rep_starts):
+        """Cheapest change out of every old mode (into any other mode, penalty included, switch cost not): (Q, M).
+
+        The best change of each penalty group into each new mode, then, per
+        old mode, the best over the other modes.  Adding the switch cost
+        after the minimum is exact (rounding is monotone).
+        """
+        n_modes = rep_starts.size
+        if n_modes < 2:
+            return np.full((tmin.shape[0], n_modes), np.inf)  # no other mode to change into
+        reps_old, group_of = self.stage.penalty_groups(k)
+        pen = self.stage.penalty(k, reps_old, reps)  # (G, R)
+        # (R, G, Q): candidate-major, so a mode's block is contiguous rows.
+        y = np.ascontiguousarray(tmin.T)[:, None, :] + pen.T[:, :, None]
+        into = np.empty((n_modes, pen.shape[0], tmin.shape[0]))  # best change of each group into each mode
+        ends = np.r_[rep_starts[1:], pen.shape[1]]
+        for i, (start, end) in enumerate(zip(rep_starts, ends)):
+            np.min(y[start:end], axis=0, out=into[i])
+        options = into[:, group_of, :]  # (new, old, Q)
+        diag = np.arange(n_modes)
+        options[diag, diag] = np.inf  # staying is not a change
+        return options.min(axis=0).T
+
+    def speed_groups(self, k, cols):
+        """The candidates ``cols`` of step ``k`` grouped by mode and (engine, MG1, MG2) speeds.
 
         A change's physical cost depends on a candidate only through its
         mode and its three speeds, so candidates sharing them share it for
-        every old mode: their minimum is taken once here, not once per old
-        mode (the torque splits of one speed point are many).
+        every old mode: their minimum is taken once, not once per old mode
+        (the torque splits of one speed point are many).
 
         Returns
         -------
-        reps : numpy.ndarray
-            One column (of the side-by-side arrays) per group, mode-major.
-        tmin : numpy.ndarray, shape (Q, n_groups)
-            Minimum of ``total`` over each group.
-        rep_starts : numpy.ndarray
-            First group of each mode (every mode has one: its dummy column).
+        cols : numpy.ndarray
+            The candidates, mode-major and grouped.
+        (group_starts, reps, rep_starts) : tuple of numpy.ndarray
+            First column of each group; one candidate per group; first
+            group of each mode (every mode has one: its dummy column).
         """
         st = self.st
+        m = st.mode[cols]
         speeds = (st.w_m2[k, cols], st.w_g[k, cols], st.w_e[k, cols])
         order = np.lexsort(speeds + (m,))
         ms = m[order]
@@ -193,11 +208,11 @@ class _Passes:
             ws = w[order]
             # NaN (a speed left free) never equals itself: such candidates stay one per group (still exact).
             new[1:] |= ws[1:] != ws[:-1]
-        starts = np.flatnonzero(new)
-        tmin = np.minimum.reduceat(total[:, order], starts, axis=1)
-        rep_modes = ms[starts]
+        group_starts = np.flatnonzero(new)
+        rep_modes = ms[group_starts]
         rep_starts = np.flatnonzero(np.r_[True, rep_modes[1:] != rep_modes[:-1]])
-        return cols[order[starts]], tmin, rep_starts
+        cols = cols[order]
+        return cols, (group_starts, cols[group_starts], rep_starts)
 
     def _totals_state_independent(self, k, q, soc_rows, cols):
         """Stage + cost-to-go of every row and candidate at step k (energy-counting battery)."""
@@ -223,11 +238,14 @@ class _Passes:
             q = int(band.top[k]) + 1
             soc_rows = band.grids[k, :q]
             cols = np.flatnonzero(st.include[k])
+            groups = None
+            if self.stage.physical:
+                cols, groups = self.speed_groups(k, cols)
             if self.problem.state_independent:
                 total = self._totals_state_independent(k, q, soc_rows, cols)
             else:
                 total = self.transition(k, soc_rows, None, cols)
-            vals = self.best_per_old_mode(k, total, cols, q)
+            vals = self.best_per_old_mode(k, total, cols, q, groups)
             vals = vals + self.stage.state(soc_rows)[:, None]
             self.V[k, :q] = np.minimum(vals, BIG)
 
