@@ -448,6 +448,69 @@ def canonical_layout(layout: Layout) -> Layout:
     return min(images, key=_encoding)
 
 
+def gear_orders(layout: Layout) -> list[Layout]:
+    """The layout and its distinct PG relabellings: the other assignments of per-gear ratios to its gears.
+
+    Isomorphic layouts are one design only while every gear has the same
+    ratio; with ratios given per gear position (2.6, 2.63, ...), each
+    relabelling puts other ratios on the gears that carry the components.
+
+    Parameters
+    ----------
+    layout : Layout
+
+    Returns
+    -------
+    list of Layout
+        ``layout`` first, then the other relabellings with distinct encodings (at most ``n!`` in all).
+    """
+    seen = {_encoding(layout)}
+    out = [layout]
+    for perm in permutations(range(layout.n_pgs)):
+        image = _relabel(layout, perm)
+        if _encoding(image) not in seen:
+            seen.add(_encoding(image))
+            out.append(image)
+    return out
+
+
+def layout_of_topology(topology) -> Layout | None:
+    """The :class:`Layout` of a topology whose components all sit on gear nodes, or None.
+
+    Gears must be named ``PG1..PGn`` in order; a topology with standalone
+    shafts (disconnect clutches) or a component on a shaft has no plain layout.
+
+    Parameters
+    ----------
+    topology : Topology
+
+    Returns
+    -------
+    Layout or None
+    """
+    n = len(topology.gears)
+    if topology.shafts or [g.name for g in topology.gears] != [f"PG{p + 1}" for p in range(n)]:
+        return None
+
+    def node(text: str):
+        gear, _, role = str(text).partition(".")
+        if gear not in {f"PG{p + 1}" for p in range(n)} or role not in ("S", "R", "C"):
+            return None
+        return 3 * (int(gear[2:]) - 1) + "SRC".index(role)
+
+    nodes = [node(topology.components[c]) for c in ("output", "engine", "mg1", "mg2")]
+    links = [tuple(sorted((node(a), node(b)))) for a, b in topology.links]
+    if None in nodes or any(None in link for link in links):
+        return None
+    links = tuple(sorted(links))
+    first = {}
+    for shaft in _shafts(links, n):
+        for i in shaft:
+            first[i] = shaft[0]
+    out, eng, mg1, mg2 = (first[i] for i in nodes)
+    return Layout(n, out, eng, mg1, mg2, links)
+
+
 def unique_layouts(n_pgs: int, share: str = "none", links: int = 0) -> list[Layout]:
     """One canonical representative per class of layouts equal up to PG relabelling.
 

@@ -10,6 +10,8 @@ import pytest
 
 from hevpg_modes.cycles import DriveCycle, load_cycle
 from hevpg_modes.dp.problem import modes_for
+from hevpg_modes.errors import EnumerationError
+from hevpg_modes.layouts import Layout, canonical_layout, unique_layouts
 from hevpg_modes.screening import build_space, make_screen_spec, screen
 from hevpg_modes.screening.modes_cache import key_modes, relation_key
 from hevpg_modes.screening.run import dp_design
@@ -279,3 +281,52 @@ def test_stored_summaries_are_float32_lower_bounds():
     assert np.all(low.astype(np.float64) <= exact)
     assert np.isinf(low[:, -1]).all()
     assert np.max(np.abs(low[:, :-1] - exact[:, :-1]) / np.maximum(np.abs(exact[:, :-1]), 1e-30)) < 2.5e-7
+
+
+@pytest.mark.parametrize("preset, layout", [
+    # the presets' own gear numbering (docs/thesis_topologies.md); node 3p + (S, R, C), ground 6
+    ("2PG-1", Layout(2, output=4, engine=2, mg1=0, mg2=3, links=((1, 5),))),
+    ("2PG-2", Layout(2, output=5, engine=1, mg1=0, mg2=3, links=((1, 4),))),
+])
+def test_two_pg_presets_are_in_their_space_in_every_gear_order(preset, layout):
+    # Their canonical layout numbers the gears the other way round, so with the ratios
+    # 2.6, 2.63 given per gear position only --ratio-orders all holds them.
+    position = unique_layouts(2, "none", 1).index(canonical_layout(layout))
+    want = {relation_key(m) for m in modes_for(preset)}
+    inertias = component_inertias()
+    found = {}
+    for orders in ("canonical", "all"):
+        space = build_space(make_screen_spec(2, links=1, layouts=(position,), ratio_orders=orders))
+        found[orders] = [c for c in space.classes
+                         if {relation_key(m) for k in c.keys for m in key_modes(k, inertias, 3)} == want]
+    assert found["canonical"] == []
+    assert len(found["all"]) == 1
+    assert any(m.layout == layout for m in found["all"][0].members)
+
+
+def test_ratio_orders_screen_finds_the_preset_with_its_fuel(short_cycle):
+    short_cycle = DriveCycle("us06-20", short_cycle.time_s[:21], short_cycle.speed_m_s[:21])
+    layout = Layout(2, output=4, engine=2, mg1=0, mg2=3, links=((1, 5),))  # 2PG-1
+    position = unique_layouts(2, "none", 1).index(canonical_layout(layout))
+    spec = make_screen_spec(2, links=1, layouts=(position,), ratio_orders="all")
+    res = screen(spec, [short_cycle], top=3, rank_presets=True)
+    (found,) = [p for p in res.presets if p["name"] == "2PG-1"]
+    assert found["in_space"] and found["rank_certified"]
+    row = next(r for r in res.rows if r["design"] == found["design"])
+    assert row["total_fuel_g"] == pytest.approx(found["total_fuel_g"], rel=1e-9)
+
+
+def test_bad_ratio_orders():
+    with pytest.raises(EnumerationError, match="ratio-orders"):
+        make_screen_spec(2, ratio_orders="some")
+
+
+def test_a_preset_outside_the_space_says_why():
+    from hevpg_modes.screening.references import absence_note
+    from hevpg_modes.topology import load_topology
+
+    assert "--ratio-orders all" in absence_note(make_screen_spec(2, links=1), load_topology("2PG-1"))
+    assert "not in this space" in absence_note(make_screen_spec(2), load_topology("2PG-1"))  # no links there
+    assert "--disconnects" in absence_note(make_screen_spec(1, mg2_on_output=True), load_topology("1PG-1"))
+    assert "clutch set" in absence_note(make_screen_spec(2, links=1, max_clutches=2, ratio_orders="all"),
+                                        load_topology("2PG-2"))

@@ -36,6 +36,9 @@ def register(subparsers) -> None:
     p.add_argument("--disconnects", action="store_true",
                    help="also offer disconnect clutches (a component on its own shaft joined to its node)")
     p.add_argument("--ratio", default=None, help="ring-to-sun ratios, one or one per PG (default 2.6,2.63,2.7)")
+    p.add_argument("--ratio-orders", choices=("canonical", "all"), default="canonical",
+                   help="unequal ratios: each layout with its gears in the canonical order (default), or in every "
+                        "order (all: up to n! times the layouts; docs/screening.md)")
     p.add_argument("--reach", default=None, help="only designs reaching these mode types, e.g. 'ev,input-split'")
     p.add_argument("--cycle", action="append", default=None, help="cycle name or CSV (repeatable; default us06)")
     p.add_argument("--weights", default=None, help="weights of the cycles, e.g. 0.5,0.5 (default equal)")
@@ -105,7 +108,7 @@ def _print_table(res) -> None:
           f"{res.counts['runtime_s']:.1f} s; cycles {', '.join(names)}")
     for p in res.presets:
         if not p["in_space"]:
-            where = "not in this space"
+            where = "not in this space" + (f": {p['note']}" if p.get("note") else "")
         else:
             where = f"rank {p['rank']}" if p["rank_certified"] else f"rank >= {p['rank']} (--rank-presets: exact)"
         fuel = "-" if p["total_fuel_g"] is None else f"{p['total_fuel_g']:.2f} g"
@@ -210,7 +213,7 @@ def run(args: argparse.Namespace) -> int:
         check_out_dir(args.out)
     spec = make_screen_spec(args.pgs, mg2_on_output=args.mg2_on_output, either_mg_on_output=args.either_mg_on_output,
                             links=args.links, ratio=args.ratio, max_clutches=args.clutches,
-                            disconnects=args.disconnects, reach=args.reach)
+                            disconnects=args.disconnects, reach=args.reach, ratio_orders=args.ratio_orders)
     if _sizing_requested(args):
         return _run_sizing(args, spec)
     client = _client(args.scheduler) if args.scheduler else None

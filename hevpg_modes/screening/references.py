@@ -24,7 +24,7 @@ from pathlib import Path
 from ..constants import THESIS_PRESETS
 from ..errors import DPOptionError
 
-__all__ = ["preset_names_for", "preset_tasks", "locate_presets", "fewer_gear_reference", "add_savings"]
+__all__ = ["preset_names_for", "preset_tasks", "absence_note", "locate_presets", "fewer_gear_reference", "add_savings"]
 
 
 def preset_names_for(n_pgs: int) -> list[str]:
@@ -59,7 +59,36 @@ def preset_tasks(n_pgs: int) -> list:
     return [(name, load_topology(name)) for name in preset_names_for(n_pgs)]
 
 
-def locate_presets(presets: list, rows: list, class_relations: list) -> list[dict]:
+def absence_note(spec, topology) -> str:
+    """Why a preset's design class is not in the space of ``spec`` (its layout, gear order or clutches).
+
+    Parameters
+    ----------
+    spec : ScreenSpec
+    topology : Topology
+
+    Returns
+    -------
+    str
+    """
+    from ..layouts import canonical_layout, layout_of_topology
+    from .space import space_layouts
+
+    layout = layout_of_topology(topology)
+    if layout is None:
+        return "its components are not all on gear nodes (standalone shafts: see --disconnects)"
+    if layout.n_pgs != spec.n_pgs:
+        return f"it has {layout.n_pgs} gears"
+    layouts = set(space_layouts(spec))
+    if layout in layouts:
+        return f"its layout is in this space, its clutch set is not (it has {len(topology.clutches)} clutches)"
+    if canonical_layout(layout) in {canonical_layout(lay) for lay in layouts}:
+        return ("its layout is in this space with the gears numbered otherwise, so the ratios fall on other "
+                "gears: --ratio-orders all includes it")
+    return "its layout (component placement, links) is not in this space"
+
+
+def locate_presets(presets: list, rows: list, class_relations: list, spec=None) -> list[dict]:
     """Each preset's result with its design class's rank in the screened space (None: not in the space).
 
     Parameters
@@ -71,12 +100,14 @@ def locate_presets(presets: list, rows: list, class_relations: list) -> list[dic
         Ranked rows (with ``_index``, ``rank``).
     class_relations : list of frozenset
         Relation keys of the operating modes of each class.
+    spec : ScreenSpec, optional
+        The space: a preset not in it gets a ``note`` saying why (:func:`absence_note`).
 
     Returns
     -------
     list of dict
         ``name``, ``status``, ``total_fuel_g``, ``fuel_g_by_cycle``,
-        ``shortfall_s``, ``in_space``, ``rank``, ``design`` and
+        ``shortfall_s``, ``in_space`` (with ``note`` when False and ``spec`` is given), ``rank``, ``design`` and
         ``rank_certified``: every class that could beat the preset (its
         bound is below the preset's total) was DP-evaluated, so ``rank`` is
         exact; otherwise ``rank`` is a lower limit (1 + the evaluated
@@ -102,6 +133,8 @@ def locate_presets(presets: list, rows: list, class_relations: list) -> list[dic
                     "fuel_g_by_cycle": dict(r["fuel_g_by_cycle"]), "shortfall_s": float(r["shortfall_s"]),
                     "in_space": row is not None, "rank": rank,
                     "design": None if row is None else row["design"]})
+        if row is None and spec is not None:
+            out[-1]["note"] = absence_note(spec, topo)
     return out
 
 

@@ -202,7 +202,7 @@ def screen(spec: ScreenSpec, cycles=("us06",), *, weights=None, top: int = 20, s
     rows = build_rows(space, var.bounds, var.weighted_lb, results[0], names, weights, table, class_modes,
                       [float(c.dt_s) for c in cycles])
     class_relations = [frozenset(table.relation_keys[m] for m in cm) for cm in class_modes]
-    found = locate_presets(presets_done, rows, class_relations)
+    found = locate_presets(presets_done, rows, class_relations, spec)
     add_savings(rows, found, fewer)
     counts = {"designs": space.n_designs, "design_classes": len(space.classes), "distinct_modes": table.n_modes,
               "dp_runs": len(results[0]), "runtime_s": time.perf_counter() - t0}

@@ -26,11 +26,15 @@ from ..designs import parse_requirements
 from ..enumeration import EnumerationSpec, make_spec
 from ..errors import EnumerationError
 from ..exact_linalg import nullspace
-from ..layouts import Layout, candidate_name, clutch_candidates, join, node_short, unique_layouts
+from ..layouts import Layout, candidate_name, clutch_candidates, gear_orders, join, node_short, unique_layouts
 from ..modes import USEFUL
 from ..state_keys import classify_key, column_space_key, component_inertias
 
-__all__ = ["disconnect_shafts", "disconnect_candidates", "element_name", "ScreenSpec", "make_screen_spec", "DesignRecord", "DesignClass", "DesignSpace", "build_space"]
+#: ``--ratio-orders`` values: each layout in its canonical gear order, or in every order.
+RATIO_ORDERS = ("canonical", "all")
+
+__all__ = ["disconnect_shafts", "disconnect_candidates", "element_name", "ScreenSpec", "make_screen_spec", "DesignRecord", "DesignClass", "DesignSpace", "build_space", "space_layouts",
+           "RATIO_ORDERS"]
 
 
 # --- disconnect clutches (a component on its own shaft, joined to its node by a clutch)
@@ -123,6 +127,11 @@ class ScreenSpec:
         Keep only designs whose modes reach every requirement (empty: all).
     layouts : tuple of int
         Only these positions in :func:`~hevpg_modes.layouts.unique_layouts` (empty: all).
+    ratio_orders : {"canonical", "all"}
+        ``canonical``: each layout once, its gears in the canonical order
+        carrying the ratios in the given order; ``all``: also every other
+        assignment of the (unequal) ratios to its gears
+        (:func:`~hevpg_modes.layouts.gear_orders`; docs/screening.md §1).
     """
 
     enumeration: EnumerationSpec
@@ -130,6 +139,12 @@ class ScreenSpec:
     disconnects: bool = False
     reach: tuple = ()
     layouts: tuple = ()
+    ratio_orders: str = "canonical"
+
+    def __post_init__(self) -> None:
+        if self.ratio_orders not in RATIO_ORDERS:
+            raise EnumerationError(f"--ratio-orders must be one of {', '.join(RATIO_ORDERS)}, "
+                                   f"got {self.ratio_orders!r}")
 
     @property
     def n_pgs(self) -> int:
@@ -139,7 +154,7 @@ class ScreenSpec:
 
 def make_screen_spec(n_pgs: int, *, mg2_on_output: bool = False, either_mg_on_output: bool = False, links: int = 0,
                      ratio=None, max_clutches: int = 3, disconnects: bool = False, reach=None,
-                     layouts=()) -> ScreenSpec:
+                     layouts=(), ratio_orders: str = "canonical") -> ScreenSpec:
     """Build a :class:`ScreenSpec` from CLI-style options.
 
     Parameters
@@ -159,6 +174,8 @@ def make_screen_spec(n_pgs: int, *, mg2_on_output: bool = False, either_mg_on_ou
         Mode types every design must reach (:func:`~hevpg_modes.designs.parse_requirements`).
     layouts : sequence of int
         Restrict to these layout positions (tests, benchmarks).
+    ratio_orders : {"canonical", "all"}
+        See :class:`ScreenSpec`.
 
     Returns
     -------
@@ -168,7 +185,7 @@ def make_screen_spec(n_pgs: int, *, mg2_on_output: bool = False, either_mg_on_ou
         raise EnumerationError(f"--clutches must be a non-negative integer, got {max_clutches!r}")
     spec = make_spec(n_pgs, mg2_on_output, either_mg_on_output, links, ratio)
     req = parse_requirements(reach) if reach else ()
-    return ScreenSpec(spec, max_clutches, bool(disconnects), req, tuple(int(i) for i in layouts))
+    return ScreenSpec(spec, max_clutches, bool(disconnects), req, tuple(int(i) for i in layouts), ratio_orders)
 
 
 @dataclass(frozen=True)
@@ -392,6 +409,27 @@ def _layout_designs(ls: _LayoutStates, classes: dict, empty: list) -> int:
     return count
 
 
+def space_layouts(spec: ScreenSpec) -> list:
+    """The layouts of the space: the unique layouts (or ``spec.layouts`` of them), each in every gear order
+    with ``ratio_orders="all"`` and unequal ratios.
+
+    Parameters
+    ----------
+    spec : ScreenSpec
+
+    Returns
+    -------
+    list of Layout
+    """
+    e = spec.enumeration
+    layouts = unique_layouts(e.n_pgs, e.share, e.links)
+    if spec.layouts:
+        layouts = [layouts[i] for i in spec.layouts]
+    if spec.ratio_orders == "all" and len(set(e.ratios)) > 1:
+        layouts = [image for layout in layouts for image in gear_orders(layout)]
+    return layouts
+
+
 def build_space(spec: ScreenSpec, progress=None) -> DesignSpace:
     """Every design of ``spec``, grouped into design classes.
 
@@ -407,13 +445,10 @@ def build_space(spec: ScreenSpec, progress=None) -> DesignSpace:
         Classes in a fixed order (by their smallest member's clutch count,
         then first appearance).
     """
-    e = spec.enumeration
     classes: dict = {}
     empty: list = []
     n_designs = 0
-    layouts = unique_layouts(e.n_pgs, e.share, e.links)
-    if spec.layouts:
-        layouts = [layouts[i] for i in spec.layouts]
+    layouts = space_layouts(spec)
     for i, layout in enumerate(layouts):
         n_designs += _layout_designs(_LayoutStates(spec, layout), classes, empty)
         if progress is not None:

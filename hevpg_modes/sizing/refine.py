@@ -16,7 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from decimal import Decimal
 
-from ..layouts import unique_layouts
+from ..layouts import canonical_layout, unique_layouts
 from .scaling import SCALE_LIMITS, MachineScales
 from .search import size_screen
 from .variables import FINAL_DRIVE_LIMITS, RATIO_LIMITS, SizingVariant, parse_ratio_grid, parse_values
@@ -54,7 +54,8 @@ def _spacing(values) -> Decimal:
 
 def _layout_index(spec, layout) -> int:
     e = spec.enumeration
-    return unique_layouts(e.n_pgs, e.share, e.links).index(layout)
+    # A design found in another gear order (ratio_orders='all') belongs to its canonical layout.
+    return unique_layouts(e.n_pgs, e.share, e.links).index(canonical_layout(layout))
 
 
 def refine_sizing(spec, cycles=("us06",), ratio_grid="1.8:3.4:0.4", final_drives="3.95", mg2_scales="1",
