@@ -163,20 +163,23 @@ def test_local_cluster_equals_process_pool(short_cycle):
 def test_preset_1pg1_class_found_with_its_fuel(short_cycle):
     from hevpg_modes.dp import run_dp
 
-    # the first 40 s (a hard launch): the 200 classes' DPs in a third of the 100 s cycle's time
+    # the first 40 s (a hard launch); --rank-presets DPs only the classes that could beat the preset
     short_cycle = DriveCycle("us06-40", short_cycle.time_s[:41], short_cycle.speed_m_s[:41])
 
     spec = make_screen_spec(1, mg2_on_output=True, disconnects=True)
-    res = screen(spec, [short_cycle], top=200)
+    res = screen(spec, [short_cycle], top=3, rank_presets=True)
     preset = run_dp("1PG-1", short_cycle, transition_costs="off")  # the screening default
+    (found,) = [p for p in res.presets if p["name"] == "1PG-1"]
+    assert found["in_space"] and found["rank_certified"]
+    assert found["total_fuel_g"] == pytest.approx(preset.totals["total_fuel_g"], rel=1e-9)
+    # its class is the one with the preset's operating modes, and its DP gives the preset's fuel
     inertias = component_inertias()
     want = {relation_key(m) for m in modes_for("1PG-1")}
-    hits = [i for i, r in enumerate(res.rows)
+    hits = [r for r in res.rows
             if {relation_key(m) for k in res.space.classes[r["_index"]].keys for m in key_modes(k, inertias, 3)} == want]
-    assert len(hits) == 1
-    row = res.rows[hits[0]]
-    assert row["status"] == "ok"
-    assert row["total_fuel_g"] == pytest.approx(preset.totals["total_fuel_g"], rel=1e-6)
+    assert len(hits) == 1 and hits[0]["design"] == found["design"]
+    assert hits[0]["status"] == "ok"
+    assert hits[0]["total_fuel_g"] == pytest.approx(preset.totals["total_fuel_g"], rel=1e-6)
 
 
 def test_cli_json(short_cycle, tmp_path, capsys):
@@ -330,3 +333,20 @@ def test_a_preset_outside_the_space_says_why():
     assert "--disconnects" in absence_note(make_screen_spec(1, mg2_on_output=True), load_topology("1PG-1"))
     assert "clutch set" in absence_note(make_screen_spec(2, links=1, max_clutches=2, ratio_orders="all"),
                                         load_topology("2PG-2"))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("preset", ["3PG-1", "3PG-2"])
+def test_three_pg_presets_are_in_their_space(preset):
+    # `--pgs 3 --links 2 --ratio 2` (3PG-2: `--clutches 4`), restricted to the preset's layout
+    from hevpg_modes.layouts import layout_of_topology
+    from hevpg_modes.topology import load_topology
+
+    topology = load_topology(preset)
+    position = unique_layouts(3, "none", 2).index(canonical_layout(layout_of_topology(topology)))
+    space = build_space(make_screen_spec(3, links=2, ratio="2", layouts=(position,),
+                                         max_clutches=len(topology.clutches)))
+    want = {relation_key(m) for m in modes_for(topology)}
+    inertias = component_inertias()
+    hits = [c for c in space.classes if {relation_key(m) for k in c.keys for m in key_modes(k, inertias, 3)} == want]
+    assert len(hits) == 1
