@@ -153,6 +153,46 @@ def _worker_signals() -> None:
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
+_MALLOC_TUNED = False
+#: glibc ``mallopt`` parameters: below these sizes arrays come from the heap and freed memory stays there.
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
+_MMAP_THRESHOLD_BYTES = 32 * 2**20  # glibc's own dynamic ceiling (64-bit)
+_TRIM_THRESHOLD_BYTES = 64 * 2**20
+
+
+def tune_worker_malloc() -> bool:
+    """Undo a fixed ``MALLOC_TRIM_THRESHOLD_`` in a worker process (once per process; Linux glibc only).
+
+    A Dask nanny starts its workers with ``MALLOC_TRIM_THRESHOLD_=65536``
+    (``distributed.nanny.pre-spawn-environ``), which also switches off
+    glibc's dynamic mmap threshold: every array above 128 kB is then
+    mmapped and unmapped, and the DP, which allocates and frees arrays of a
+    few MB at every step, spends its time in page faults (measured: a 1-PG
+    screening on a ``LocalCluster`` of 2 workers 17-18 s, 8-12 s without the
+    variable, 7.9 s on a process pool). Setting the thresholds to glibc's own
+    grown values restores the heap reuse. Nothing is done when the variable
+    is not set (process pools, plain runs).
+
+    Returns
+    -------
+    bool
+        True if the thresholds were set in this call.
+    """
+    global _MALLOC_TUNED
+    if _MALLOC_TUNED or "MALLOC_TRIM_THRESHOLD_" not in os.environ:
+        return False
+    _MALLOC_TUNED = True
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL("libc.so.6")
+        ok = libc.mallopt(_M_MMAP_THRESHOLD, _MMAP_THRESHOLD_BYTES) and libc.mallopt(_M_TRIM_THRESHOLD,
+                                                                                   _TRIM_THRESHOLD_BYTES)
+    except (OSError, AttributeError):  # not glibc: nothing to undo
+        return False
+    return bool(ok)
+
+
 def make_pool(workers: int) -> ProcessPoolExecutor:
     """A process pool whose workers ignore Ctrl-C (see :func:`stop_pool`).
 

@@ -34,6 +34,7 @@ from ..constants import ENG
 from ..control_grid import ControlGrid, resolve_grid
 from ..modes import MODE_TYPE_NAMES
 from ..operating_modes import OperatingMode, StepDemand, step_demand
+from ..run_control import tune_worker_malloc
 from ..state_keys import classify_key
 
 __all__ = ["ModeSummary", "key_modes", "relation_key", "mode_summary", "stored_summary", "mode_cost", "key_relations", "summarise_modes",
@@ -293,6 +294,7 @@ def summarise_modes(modes, cycles, grid_name, soc_final, powertrain=None) -> lis
     list of list of ModeSummary
         Per mode, one summary per cycle.
     """
+    tune_worker_malloc()
     pt, grid, mus, demands = _setup(cycles, grid_name, soc_final, powertrain)
     cap = pt.battery.capacity_j
     return [[stored_summary(mode_summary(m, pt, d, grid, cap, mus)) for d in demands] for m in modes]

@@ -77,7 +77,9 @@ def dp_topology(topo, cycles, grid, soc_final, shift_cost_g, powertrain=None, tr
         ``time_per_mode_type_s`` and ``reason``.
     """
     from ..dp import run_dp
+    from ..run_control import tune_worker_malloc
 
+    tune_worker_malloc()
     out = {"status": "ok", "fuel_g_by_cycle": {}, "shortfall_s": 0.0, "max_shortfall_nm": 0.0,
            "missed_wheel_energy_kj": 0.0, "time_per_mode_type_s": {}, "reason": ""}
     for cycle in cycles:
