@@ -22,6 +22,7 @@ from hevpg_modes.dynamics import kinematics
 from hevpg_modes.errors import EnumerationError
 from hevpg_modes.exact_linalg import rank
 from hevpg_modes.exact_linalg import to_int_row as _to_int_row
+from hevpg_modes.layout_identity import layout_classes_networkx
 from hevpg_modes.outputs import enumeration as enumeration_files
 from hevpg_modes.state_keys import classify_key, column_space_key, node_speed_rows
 from hevpg_modes.topology import load_topology, make_topology
@@ -114,7 +115,7 @@ def _orbits_brute_force(layouts):
 def test_isomorphism_dedup_agrees_with_brute_force(n, share, links):
     layouts = lay.labelled_layouts(n, share, links)
     brute = _orbits_brute_force(layouts)
-    nx_classes = {frozenset(c) for c in lay.layout_classes_networkx(layouts)}
+    nx_classes = {frozenset(c) for c in layout_classes_networkx(layouts)}
     canonical: dict = {}
     for l in layouts:
         canonical.setdefault(lay.canonical_layout(l), set()).add(l)
@@ -126,7 +127,7 @@ def test_isomorphism_dedup_agrees_with_brute_force(n, share, links):
 def test_isomorphism_dedup_3pg_full():
     layouts = lay.labelled_layouts(3, "none")
     brute = _orbits_brute_force(layouts)
-    assert {frozenset(c) for c in lay.layout_classes_networkx(layouts)} == brute
+    assert {frozenset(c) for c in layout_classes_networkx(layouts)} == brute
     assert len(brute) == 504
 
 

@@ -340,7 +340,7 @@ def test_a_preset_outside_the_space_says_why():
 @pytest.mark.parametrize("preset", ["3PG-1", "3PG-2"])
 def test_three_pg_presets_are_in_their_space(preset):
     # `--pgs 3 --links 2 --ratio 2` (3PG-2: `--clutches 4`), restricted to the preset's layout
-    from hevpg_modes.layouts import layout_of_topology
+    from hevpg_modes.layout_identity import layout_of_topology
     from hevpg_modes.topology import load_topology
 
     topology = load_topology(preset)

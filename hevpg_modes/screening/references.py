@@ -71,7 +71,8 @@ def absence_note(spec, topology) -> str:
     -------
     str
     """
-    from ..layouts import canonical_layout, layout_of_topology
+    from ..layout_identity import layout_of_topology
+    from ..layouts import canonical_layout
     from .space import space_layouts
 
     layout = layout_of_topology(topology)

@@ -26,7 +26,8 @@ from ..designs import parse_requirements
 from ..enumeration import EnumerationSpec, make_spec
 from ..errors import EnumerationError
 from ..exact_linalg import nullspace
-from ..layouts import Layout, candidate_name, clutch_candidates, gear_orders, join, node_short, unique_layouts
+from ..layout_identity import gear_orders
+from ..layouts import Layout, candidate_name, clutch_candidates, join, node_short, unique_layouts
 from ..modes import USEFUL
 from ..state_keys import classify_key, column_space_key, component_inertias
 
@@ -131,7 +132,7 @@ class ScreenSpec:
         ``canonical``: each layout once, its gears in the canonical order
         carrying the ratios in the given order; ``all``: also every other
         assignment of the (unequal) ratios to its gears
-        (:func:`~hevpg_modes.layouts.gear_orders`; docs/screening.md §1).
+        (:func:`~hevpg_modes.layout_identity.gear_orders`; docs/screening.md §1).
     """
 
     enumeration: EnumerationSpec
