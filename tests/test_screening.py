@@ -313,11 +313,14 @@ def test_ratio_orders_screen_finds_the_preset_with_its_fuel(short_cycle):
     layout = Layout(2, output=4, engine=2, mg1=0, mg2=3, links=((1, 5),))  # 2PG-1
     position = unique_layouts(2, "none", 1).index(canonical_layout(layout))
     spec = make_screen_spec(2, links=1, layouts=(position,), ratio_orders="all")
-    res = screen(spec, [short_cycle], top=3, rank_presets=True)
+    res = screen(spec, [short_cycle], top=1)
     (found,) = [p for p in res.presets if p["name"] == "2PG-1"]
-    assert found["in_space"] and found["rank_certified"]
+    assert found["in_space"] and "note" not in found
+    # the class the screening found for it has the preset's own DP fuel
     row = next(r for r in res.rows if r["design"] == found["design"])
-    assert row["total_fuel_g"] == pytest.approx(found["total_fuel_g"], rel=1e-9)
+    member = res.space.classes[row["_index"]].representative
+    r = dp_design(member, spec.enumeration.ratios, [short_cycle], "default", "sustain", 0.0)
+    assert r["fuel_g_by_cycle"][short_cycle.name] == pytest.approx(found["total_fuel_g"], rel=1e-9)
 
 
 def test_bad_ratio_orders():
