@@ -32,5 +32,11 @@ COMMAND_RUNS = {
                     "--out", "{out}"]),
     "draw": ("draw", ["draw", "1PG-1", "--state", "CL2", "--json", "--out", "{out}"]),
     "report": ("report", ["report", "{screen_out}", "--json", "--no-plots"]),
+    # a space screened in two parts into one folder, then merged (docs/screening.md, "Spaces in parts")
+    "screen_part": ("screen", ["screen", "--pgs", "1", "--mg2-on-output", "--cycle", "{cycle}", "--top", "2", "--json",
+                               "--no-progress", "--workers", "1", "--part", "1/2", "--out", "{parts_out}"]),
+    "screen_part_2": ("screen", ["screen", "--pgs", "1", "--mg2-on-output", "--cycle", "{cycle}", "--top", "2",
+                                 "--json", "--no-progress", "--workers", "1", "--part", "2/2", "--out", "{parts_out}"]),
+    "merge_parts": ("screen", ["merge-parts", "{parts_out}", "--json", "--no-plots"]),
     "performance": ("performance", ["performance", "--topology", "1PG-1", "--follow", "none", "--json", "--out", "{out}"]),
 }

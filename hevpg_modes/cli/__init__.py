@@ -25,7 +25,7 @@ __all__ = ["main", "build_parser", "SUBCOMMAND_MODULES"]
 
 #: Sub-command modules (``<name>_cmd``), in the order they appear in ``hevpg --help``.
 SUBCOMMAND_MODULES = ["modes", "draw", "enumerate", "cycles", "maps", "dp", "nlp", "compare", "simulate", "screen",
-                      "performance", "report"]
+                      "performance", "report", "merge_parts"]
 
 
 def build_parser() -> argparse.ArgumentParser:

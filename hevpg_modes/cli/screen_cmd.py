@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 from hevpg_modes.base.run_control import stop_on_signals
 from hevpg_modes.cli.common import (
@@ -22,11 +23,13 @@ from hevpg_modes.constants import DEFAULT_CYCLE
 from hevpg_modes.design.objective import Objective
 from hevpg_modes.design.performance.requirements import parse_requirements_text
 from hevpg_modes.design.screening import make_screen_spec, screen
+from hevpg_modes.design.screening.designs import space_part
 from hevpg_modes.design.screening.mode_store import clear_mode_cache, resolve_mode_cache
 from hevpg_modes.design.screening.references import rank_text
 from hevpg_modes.design.screening.run import SCREEN_SOC_FINAL_OPTIONS
 from hevpg_modes.design.sizing import size_screen, variant_grid
 from hevpg_modes.errors import DPOptionError, OptionError
+from hevpg_modes.io.outputs.merge import part_folder_name
 from hevpg_modes.io.outputs.screening import write_screen, write_sizing
 from hevpg_modes.io.schemas import stamped
 
@@ -97,6 +100,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                       help="performance requirements, e.g. 'accel_0_100_s<=10,grade_pct@30kmh>=30,follow=us06'; "
                            "failing designs are listed with the failing figure")
     p.add_argument("--out", default=None, help="folder: results CSV, top topologies, plots (and resume files)")
+    p.add_argument("--part", default=None, metavar="I/N",
+                   help="screen part I of N of the space (every N-th layout) into OUT/part-I-of-N; "
+                        "hevpg merge-parts OUT ranks the whole space (docs/screening.md, 'Spaces in parts')")
     p.add_argument("--mode-cache", default="on", metavar="DIR|off",
                    help="persistent cache of the per-mode summaries: 'on' (default: $HEVPG_CACHE_DIR/modes or "
                         "~/.cache/hevpg_modes/modes), a folder, or 'off' (docs/screening.md, 'Mode cache')")
@@ -272,9 +278,22 @@ def _run_sizing(args, spec) -> int:
     return 0
 
 
-@locks_output
+def _parse_part(text: str) -> tuple[int, int]:
+    """``I/N`` -> (I, N); the range is checked against the space (:func:`space_part`)."""
+    left, sep, right = str(text).partition("/")
+    try:
+        if not sep:
+            raise ValueError
+        index, count = int(left), int(right)
+    except ValueError:
+        raise OptionError(f"--part must be I/N (part I of N, e.g. 3/20), got {text!r}") from None
+    if count < 1 or not 1 <= index <= count:
+        raise OptionError(f"--part {text}: I must be from 1 to N and N at least 1")
+    return index, count
+
+
 def run(args: argparse.Namespace) -> int:
-    """Run ``hevpg screen``.
+    """Run ``hevpg screen`` (with ``--part I/N``, into ``OUT/part-I-of-N``, which is locked instead of ``OUT``).
 
     Parameters
     ----------
@@ -285,6 +304,20 @@ def run(args: argparse.Namespace) -> int:
     int
         Exit code.
     """
+    if getattr(args, "part", None) is not None:
+        index, count = _parse_part(args.part)
+        if args.out is None:
+            raise OptionError("--part needs --out DIR: the parts go to DIR/part-I-of-N, and hevpg merge-parts DIR "
+                              "ranks them together")
+        check_out_dir(args.out)
+        args.part = (index, count)
+        args.out = str(Path(args.out) / part_folder_name(index, count))
+    return _run_screen(args)
+
+
+@locks_output
+def _run_screen(args: argparse.Namespace) -> int:
+    """``hevpg screen`` inside its locked ``--out``."""
 
     check_positive(args.workers, "--workers")
     check_positive(args.top, "--top", allow_none=False)
@@ -296,6 +329,15 @@ def run(args: argparse.Namespace) -> int:
     spec = make_screen_spec(args.pgs, mg2_on_output=args.mg2_on_output, either_mg_on_output=args.either_mg_on_output,
                             links=args.links, ratio=args.ratio, max_clutches=args.clutches,
                             disconnects=args.disconnects, reach=args.reach, ratio_orders=args.ratio_orders)
+    part = None
+    if getattr(args, "part", None) is not None:
+        if _sizing_requested(args):
+            raise OptionError("--part splits a plain screening; it does not take sizing options")
+        whole = spec
+        spec, n_layouts = space_part(spec, *args.part)
+        part = {"index": args.part[0], "count": args.part[1], "layouts": len(spec.layouts),
+                "layouts_of_space": n_layouts, "top": args.top, "top_per_group": args.top_per_group,
+                "space": repr(whole)}
     if _sizing_requested(args):
         return _run_sizing(args, spec)
     cache_dir = resolve_mode_cache(args.mode_cache)
@@ -318,10 +360,14 @@ def run(args: argparse.Namespace) -> int:
     finally:
         if client is not None:
             client.close()
+    res.part = part
     if args.out:
 
         written = write_screen(res, args.out)
         log(f"wrote {len(written)} files to {args.out}")
+    if part is not None:
+        log(f"part {part['index']} of {part['count']}: {part['layouts']:,} of {part['layouts_of_space']:,} layouts; "
+            f"when every part has run, hevpg merge-parts {Path(args.out).parent} ranks the whole space")
     if args.json:
         # details: the saving columns, mode types, presets and ties the table shows
         print_json(stamped("screen", res.to_json(details=True)))

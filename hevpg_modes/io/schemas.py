@@ -364,7 +364,8 @@ _ALL_SCHEMAS = (
         _f("policy_provenance", "obj", "what the policy <stem>_policy.csv was computed for",
            shape=_POLICY_PROVENANCE),
     ))),
-    Schema("screen", 1, "A certified screening", ("hevpg screen --json", "hevpg screen --out: screen.json"),
+    Schema("screen", 1, "A certified screening", ("hevpg screen --json", "hevpg screen --out: screen.json",
+                                                  "hevpg merge-parts --json", "hevpg merge-parts DIR: screen.json"),
            Shape(_SCREEN_COMMON + (
                _f("rows", "arr", "the top design classes", items=_SCREEN_ROW),
                _f("weights", "arr", "cycle weights of the objective", items="num"),
@@ -372,6 +373,10 @@ _ALL_SCHEMAS = (
                _f("presets", "arr", "the presets placed in the ranking", items=Shape(open=True)),
                _f("fewer", "obj|null", "best design with one gear fewer (--compare-with)", shape=Shape(open=True)),
                _opt("ranked", "arr", "the --rank topologies placed in the ranking", items=Shape(open=True)),
+               _opt("part", "obj", "this run is part I of N of a space screened in parts (hevpg screen --part): "
+                    "index, count, layouts, layouts_of_space, top, top_per_group, space", shape=Shape(open=True)),
+               _opt("parts", "obj", "merged from the parts of a space (hevpg merge-parts): count, present, "
+                    "missing, complete, what the CSV holds", shape=Shape(open=True)),
                _opt("best_per_clutches", "arr", "the rows certified best of their clutch count (--top-per-group)",
                     items=Shape((
                         _f("n_clutches", "int", "clutches of the design"),

@@ -20,6 +20,7 @@ from hevpg_modes.cli import (
     draw_cmd,
     enumerate_cmd,
     maps_cmd,
+    merge_parts_cmd,
     modes_cmd,
     nlp_cmd,
     performance_cmd,
@@ -33,18 +34,18 @@ from hevpg_modes.errors import InputFileError, OptionError
 
 MODULES = {"compare": compare_cmd, "cycles": cycles_cmd, "dp": dp_cmd, "draw": draw_cmd, "enumerate": enumerate_cmd, "maps": maps_cmd,
            "modes": modes_cmd, "nlp": nlp_cmd, "performance": performance_cmd, "screen": screen_cmd,
-           "simulate": simulate_cmd, "report": report_cmd}
+           "simulate": simulate_cmd, "report": report_cmd, "merge_parts": merge_parts_cmd}
 #: The fewest arguments each command parses with.
 MINIMAL = {"compare": [], "cycles": [], "dp": ["--topology", "1PG-1"], "draw": ["1PG-1"], "enumerate": ["--pgs", "1", "--mg2-on-output"],
            "maps": [], "modes": ["1PG-1"], "nlp": ["--topology", "1PG-1"], "performance": ["--topology", "1PG-1"],
            "screen": ["--pgs", "1", "--mg2-on-output"], "simulate": ["--topology", "1PG-1"],
-           "report": ["DIR"]}
+           "report": ["DIR"], "merge_parts": ["DIR"]}
 
 
 def _parse(name, argv):
     parser = argparse.ArgumentParser(prog="hevpg")
     MODULES[name].register(parser.add_subparsers(dest="command"))
-    args = parser.parse_args([name, *argv])
+    args = parser.parse_args([name.replace("_", "-"), *argv])  # merge_parts_cmd: hevpg merge-parts
     merge_topology_argument(args)  # as main() does: the topology by position or by --topology
     return args
 
@@ -60,13 +61,13 @@ def short_csv(tmp_path_factory):
 def test_every_command_module_is_listed_once():
     assert sorted(SUBCOMMAND_MODULES) == sorted(MODULES)
     choices = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction)).choices
-    assert list(choices) == SUBCOMMAND_MODULES  # `hevpg --help` order
+    assert list(choices) == [n.replace("_", "-") for n in SUBCOMMAND_MODULES]  # `hevpg --help` order
 
 
 @pytest.mark.parametrize("name", sorted(MODULES))
 def test_register_adds_a_parser_that_runs_the_modules_run(name):
     args = _parse(name, MINIMAL[name])
-    assert args.command == name and args.func is MODULES[name].run
+    assert args.command == name.replace("_", "-") and args.func is MODULES[name].run
 
 
 @pytest.mark.parametrize("name", sorted(MODULES))
@@ -74,7 +75,7 @@ def test_help_exits_cleanly(name, capsys):
     with pytest.raises(SystemExit) as caught:
         _parse(name, ["--help"])
     assert caught.value.code == 0
-    assert capsys.readouterr().out.startswith(f"usage: hevpg {name}")
+    assert capsys.readouterr().out.startswith(f"usage: hevpg {name.replace('_', '-')}")
 
 
 @pytest.mark.parametrize("argv, error, match", [

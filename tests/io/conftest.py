@@ -80,7 +80,8 @@ def command_outputs(tmp_path_factory):
     for run, (_, argv) in COMMAND_RUNS.items():
         out = root / run
         out.mkdir()
-        filled = [a.format(cycle=cycle, cycle40=cycle40, out=out, screen_out=root / "screen") for a in argv]
+        filled = [a.format(cycle=cycle, cycle40=cycle40, out=out, screen_out=root / "screen",
+                              parts_out=root / "parts") for a in argv]
         printed = io.StringIO()
         with contextlib.redirect_stdout(printed), contextlib.redirect_stderr(io.StringIO()):
             code = main(filled)

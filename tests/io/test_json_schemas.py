@@ -160,4 +160,5 @@ def test_every_command_that_prints_json_has_a_schema_run():
     from hevpg_modes.cli import SUBCOMMAND_MODULES
 
     run_commands = {argv[0] for _, argv in COMMAND_RUNS.values()}
-    assert set(SUBCOMMAND_MODULES) <= run_commands, f"no schema run for: {sorted(set(SUBCOMMAND_MODULES) - run_commands)}"
+    commands = {name.replace("_", "-") for name in SUBCOMMAND_MODULES}  # merge_parts_cmd is hevpg merge-parts
+    assert commands <= run_commands, f"no schema run for: {sorted(commands - run_commands)}"

@@ -12,18 +12,18 @@ command-line options (``make_screen_spec``).
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 
 from hevpg_modes.errors import EnumerationError
 from hevpg_modes.layouts.enumeration import EnumerationSpec
-from hevpg_modes.layouts.layout import Layout, candidate_name, node_short
+from hevpg_modes.layouts.layout import Layout, candidate_name, node_short, unique_layouts
 
 if TYPE_CHECKING:  # the type only
     from hevpg_modes.gears.topology import Topology
 
 __all__ = ["RATIO_ORDERS", "disconnect_shafts", "disconnect_candidates", "element_name", "ScreenSpec",
-           "DesignRecord", "DesignClass", "DesignSpace"]
+           "space_part", "DesignRecord", "DesignClass", "DesignSpace"]
 
 #: ``--ratio-orders`` values: each layout in its canonical gear order, or in every order.
 RATIO_ORDERS = ("canonical", "all")
@@ -138,10 +138,52 @@ class ScreenSpec:
             raise EnumerationError(f"--ratio-orders must be one of {', '.join(RATIO_ORDERS)}, "
                                    f"got {self.ratio_orders!r}")
 
+
     @property
     def n_pgs(self) -> int:
         """Number of planetary gears."""
         return self.enumeration.n_pgs
+
+
+def space_part(spec: ScreenSpec, index: int, count: int) -> tuple[ScreenSpec, int]:
+    """Part ``index`` of ``count`` of a space: every ``count``-th of its layouts, from the ``index``-th.
+
+    The parts split the layouts (each with all its clutch sets and gear
+    orders) round robin, so that they are about equally large; together
+    they are the space, and no design is in two parts (a design class can
+    be: :mod:`hevpg_modes.io.outputs.merge` counts it once).
+
+    Parameters
+    ----------
+    spec : ScreenSpec
+        The whole space (its ``layouts``, if any, are what is split).
+    index : int
+        1 to ``count``.
+    count : int
+        Number of parts (at most the number of layouts).
+
+    Returns
+    -------
+    part : ScreenSpec
+        ``spec`` with ``layouts`` set to the part's positions.
+    n_layouts : int
+        Layouts of the whole space (before gear orders).
+
+    Raises
+    ------
+    EnumerationError
+        ``index`` not in 1..``count``, or more parts than layouts.
+    """
+    e = spec.enumeration
+    positions = spec.layouts or tuple(range(len(unique_layouts(e.n_pgs, e.share, e.links))))
+    if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+        raise EnumerationError(f"--part I/N: N must be a whole number >= 1, got {count!r}")
+    if isinstance(index, bool) or not isinstance(index, int) or not 1 <= index <= count:
+        raise EnumerationError(f"--part I/N: I must be a whole number from 1 to {count}, got {index!r}")
+    if count > len(positions):
+        raise EnumerationError(f"--part {index}/{count}: the space has {len(positions)} layouts, so at most "
+                               f"{len(positions)} parts")
+    return replace(spec, layouts=tuple(positions[index - 1::count])), len(positions)
 
 
 @dataclass(frozen=True, slots=True)

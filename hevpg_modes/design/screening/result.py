@@ -190,6 +190,12 @@ class ScreenResult:
     top_per_group : int
         The best ``top_per_group`` of each clutch count are certified too
         (rows ``certificate == "clutches"``, :meth:`best_per_clutches`); 0: off.
+    part : dict or None
+        The run is one part of a space screened in parts (``hevpg screen --part I/N``):
+        ``index``, ``count``, ``layouts``, ``layouts_of_space``, ``top``,
+        ``top_per_group`` and ``space`` (the whole space's options, the same
+        text in every part); written to ``screen.json`` for
+        :mod:`hevpg_modes.io.outputs.merge`.  None: the whole space.
     """
 
     spec: ScreenSpec
@@ -206,6 +212,7 @@ class ScreenResult:
     objective: Objective | None = None
     ranked: list[dict] = field(default_factory=list)
     top_per_group: int = 0
+    part: dict | None = None
 
     def best_per_clutches(self) -> list[dict]:
         """The rows certified best of their clutch count (``top_per_group``), by clutch count then rank.
@@ -348,6 +355,8 @@ class ScreenResult:
             out["ranked"] = list(self.ranked)
         if self.top_per_group:
             out["best_per_clutches"] = self.best_per_clutches()
+        if self.part is not None:
+            out["part"] = dict(self.part)
         if details:
             out.update(weights=list(self.weights), soc_final=self.soc_final, presets=list(self.presets),
                        fewer=self.fewer)

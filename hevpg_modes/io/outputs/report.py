@@ -259,8 +259,15 @@ def certificate(screen: ScreenFolder) -> dict:
     best = top_ok.iloc[0]
     out["best"] = {"design": str(best["design"]), **{c: _num(best.get(c)) for c in
                                                      ("objective_g", "total_fuel_g", "lower_bound_g", "gap_pct")}}
+    parts = screen.summary.get("parts")
+    if isinstance(parts, dict) and parts.get("missing"):
+        missing = parts["missing"]
+        return {**out, "certified": None, "why": f"merged from {len(parts.get('present') or [])} of "
+                                                 f"{parts.get('count')} parts ({len(missing)} missing, the first "
+                                                 f"{missing[0]}): the top is certified for those parts only"}
     listed = screen.summary.get("design_classes")
-    if isinstance(listed, int) and listed > len(f):
+    # A merged folder's CSV lists the evaluated classes and the lowest-bound others: enough to re-check.
+    if isinstance(listed, int) and listed > len(f) and not isinstance(parts, dict):
         return {**out, "certified": None, "why": f"the CSV lists {len(f)} of {listed} rows (only the evaluated and "
                                                  "rejected ones of a large sizing run): the bounds of the pruned rows "
                                                  "are not in the files, so the certificate cannot be re-checked"}

@@ -1,0 +1,408 @@
+"""One ranking of a space screened in parts (``hevpg screen --part I/N --out DIR``, then ``hevpg merge-parts DIR``).
+
+A space too large for one run (the 3-PG two-link spaces: tens of millions
+of designs) is screened part by part: part ``I`` of ``N`` holds every
+``N``-th layout from the ``I``-th (round robin, so the parts are about
+equally large), each part is a whole certified screening of its designs in
+``DIR/part-I-of-N/`` (resumable like any other), and the parts can run
+one after another or at the same time on other machines.
+
+Why the merge is certified: each part certifies its own top ``k`` (every
+class of the part not DP-evaluated has a bound above the part's ``k``-th
+best).  The whole space's ``k``-th best is at most any part's ``k``-th best,
+so a class no part evaluated cannot enter the merged top ``k``: the merged
+top ``k`` is the best ``k`` of the union of the evaluated classes.  The same
+holds per clutch count for ``--top-per-group``.  A design class can hold
+designs of layouts in two parts; it is one row here (its members joined),
+and its DP result is the same in both parts.
+
+What the merged folder keeps (a whole 3-PG CSV would be gigabytes): every
+DP-evaluated class and the ``keep`` best-ranked others (the lowest bounds
+first), so the report re-checks the certificate from the CSV; every class
+is in its part's own ``screen.csv``.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from hevpg_modes.base.data_files import MAX_TABLE_BYTES, parse_json_text, read_text_file
+from hevpg_modes.base.json_text import dumps_strict
+from hevpg_modes.base.run_control import atomic_write, write_text_atomic
+from hevpg_modes.design.objective import OBJECTIVE_COLUMN, STATUS_ORDER
+from hevpg_modes.design.screening.references import best_design_has
+from hevpg_modes.errors import InputFileError
+from hevpg_modes.gears.topology import load_topology
+from hevpg_modes.io.outputs.report import MAX_ROWS_EMBEDDED, write_report
+from hevpg_modes.io.schemas import stamped
+
+__all__ = ["KEEP_ROWS", "part_folder_name", "MergedScreen", "merge_parts", "write_merged"]
+
+#: Rows of the merged CSV besides the evaluated classes: as many as the report embeds.
+KEEP_ROWS = MAX_ROWS_EMBEDDED
+#: Rows read from a part's CSV at a time (bounds the memory of the merge).
+CHUNK_ROWS = 200_000
+_PART_DIR = re.compile(r"^part-(\d+)-of-(\d+)$")
+#: Options every part must share (else they are parts of different runs).
+_SHARED_KEYS = ("pgs", "max_clutches", "cycles", "weights", "soc_final", "dp_options", "objective")
+_TEXT_COLUMNS = {"class_id": str, "design": str, "members": str, "mode_types": str, "status": str,
+                 "certificate": str}
+
+
+def part_folder_name(index: int, count: int) -> str:
+    """The folder of part ``index`` of ``count`` inside the run's ``--out``: ``part-03-of-20``.
+
+    Parameters
+    ----------
+    index, count : int
+
+    Returns
+    -------
+    str
+    """
+    return f"part-{index:0{len(str(count))}d}-of-{count}"
+
+
+@dataclass
+class MergedScreen:
+    """The merged ranking of the parts found in a folder.
+
+    Attributes
+    ----------
+    folder : pathlib.Path
+    frame : pandas.DataFrame
+        The kept rows (every evaluated class, then the best-ranked others), ranked; the columns of ``screen.csv``.
+    summary : dict
+        The merged ``screen.json`` (schema ``screen``, with ``parts``).
+    """
+
+    folder: Path
+    frame: pd.DataFrame
+    summary: dict
+
+    @property
+    def parts(self) -> dict:
+        """``count``, ``present``, ``missing``, ``complete`` and what the CSV holds."""
+        return dict(self.summary["parts"])
+
+
+def _part_folders(folder: Path) -> tuple[int, dict[int, Path]]:
+    """(N, index -> folder) of the finished and unfinished part folders; one-line errors."""
+    if not folder.is_dir():
+        raise InputFileError(f"no folder {str(folder)!r}: give the --out folder of hevpg screen --part I/N")
+    found: dict[int, Path] = {}
+    counts = set()
+    for sub in sorted(folder.iterdir()):
+        m = _PART_DIR.match(sub.name)
+        if m and sub.is_dir():
+            found[int(m.group(1))] = sub
+            counts.add(int(m.group(2)))
+    if not found:
+        raise InputFileError(f"{str(folder)!r} has no part folders (part-I-of-N): screen the parts first with "
+                             "hevpg screen ... --part I/N --out DIR")
+    if len(counts) > 1:
+        raise InputFileError(f"{str(folder)!r} holds parts of splits into {sorted(counts)} parts: "
+                             "keep one split per folder")
+    count = counts.pop()
+    bad = sorted(i for i in found if not 1 <= i <= count)
+    if bad:
+        raise InputFileError(f"{str(folder)!r}: part {bad[0]} of {count} is not a part (1 to {count})")
+    return count, found
+
+
+def _read_summary(path: Path, index: int, count: int) -> dict:
+    text = read_text_file(path, "part summary", InputFileError, MAX_TABLE_BYTES)
+    summary = parse_json_text(text, f"part summary {str(path)!r}", InputFileError)
+    part = summary.get("part") if isinstance(summary, dict) else None
+    if not isinstance(part, dict) or (part.get("index"), part.get("count")) != (index, count):
+        raise InputFileError(f"{str(path)!r} is not the screen.json of part {index} of {count} "
+                             "(hevpg screen --part writes it)")
+    return summary
+
+
+def _check_same(summaries: Mapping[int, dict]) -> dict:
+    """The first part's summary, after checking that every part screened the same space with the same options."""
+    first_index = min(summaries)
+    first = summaries[first_index]
+    for i, s in summaries.items():
+        for key in _SHARED_KEYS:
+            if s.get(key) != first.get(key):
+                raise InputFileError(f"part {i} and part {first_index} differ in {key} ({s.get(key)!r} vs "
+                                     f"{first.get(key)!r}): they are parts of different runs")
+        for key in ("space", "top", "top_per_group", "layouts_of_space"):
+            if s["part"].get(key) != first["part"].get(key):
+                raise InputFileError(f"part {i} and part {first_index} differ in {key}: they are parts of "
+                                     "different runs (the same command with another --part gives a part)")
+    return first
+
+
+def _chunks(path: Path) -> Iterator[pd.DataFrame]:
+    """A part's CSV in chunks, ``evaluated`` as bool and the text columns as text."""
+    try:
+        reader = pd.read_csv(path, chunksize=CHUNK_ROWS, dtype=_TEXT_COLUMNS)
+        for chunk in reader:
+            chunk["evaluated"] = chunk["evaluated"].astype(str) == "True"
+            yield chunk
+    except (pd.errors.ParserError, KeyError, ValueError) as exc:
+        raise InputFileError(f"{str(path)!r} is not a screening CSV: {exc}") from None
+
+
+def _order(frame: pd.DataFrame) -> pd.DataFrame:
+    """``frame`` in the ranking's order (:func:`~hevpg_modes.design.objective.rank_key`)."""
+    value = frame[OBJECTIVE_COLUMN].where(frame[OBJECTIVE_COLUMN].notna(), frame["lower_bound_g"]).fillna(np.inf)
+    short = frame["shortfall_s"].where(frame["status"] == "shortfall", 0.0)
+    keys = pd.DataFrame({"s": frame["status"].map(STATUS_ORDER), "e": ~frame["evaluated"], "f": short, "v": value,
+                         "c": frame["class_id"]})
+    return frame.loc[keys.sort_values(["s", "e", "f", "v", "c"], kind="stable").index]
+
+
+def _one_per_class(frame: pd.DataFrame) -> pd.DataFrame:
+    """One row per ``class_id`` (the first, an evaluated one when there is one), members of every part joined."""
+    frame = frame.sort_values("evaluated", ascending=False, kind="stable")
+    dup = frame["class_id"].duplicated(keep=False)
+    if not dup.any():
+        return frame
+    joined = frame[dup].groupby("class_id", sort=False).agg(members=("members", "; ".join),
+                                                            n_members=("n_members", "sum"))
+    out = frame.drop_duplicates("class_id", keep="first").set_index("class_id")
+    out.loc[joined.index, "members"] = joined["members"]
+    out.loc[joined.index, "n_members"] = joined["n_members"]
+    return out.reset_index()[frame.columns]
+
+
+class _Collector:
+    """Streams the parts' CSVs: every evaluated row, the best ``keep`` others, every class id and the low bounds."""
+
+    def __init__(self, keep: int, limit: float) -> None:
+        self.keep, self.limit = keep, limit
+        self.evaluated: list[pd.DataFrame] = []
+        self.others: pd.DataFrame | None = None
+        self.ids: list[np.ndarray] = []
+        self.low: list[pd.DataFrame] = []  # unevaluated ok classes with a bound below the largest placed value
+        self.columns: list[str] | None = None
+
+    def add(self, chunk: pd.DataFrame) -> None:
+        if self.columns is None:
+            self.columns = list(chunk.columns)
+        elif list(chunk.columns) != self.columns:
+            raise InputFileError("the parts' screen.csv files have different columns: they are parts of different runs")
+        self.ids.append(np.array([int(c, 16) for c in chunk["class_id"]], dtype=np.uint64))
+        self.evaluated.append(chunk[chunk["evaluated"]])
+        rest = chunk[~chunk["evaluated"]]
+        ok = rest[(rest["status"] == "ok") & (rest["lower_bound_g"] < self.limit)]
+        self.low.append(ok[["class_id", "lower_bound_g"]])
+        both = rest if self.others is None else pd.concat([self.others, rest])
+        self.others = _order(both).drop_duplicates("class_id").head(self.keep)
+
+    def frame(self) -> tuple[pd.DataFrame, int, pd.DataFrame]:
+        """(kept rows ranked, distinct classes, the low bounds of classes no part evaluated)."""
+        evaluated = _one_per_class(pd.concat(self.evaluated)) if self.evaluated else pd.DataFrame(columns=self.columns)
+        done = set(evaluated["class_id"])
+        others = self.others if self.others is not None else pd.DataFrame(columns=self.columns)
+        others = _one_per_class(others[~others["class_id"].isin(done)])
+        kept = _order(pd.concat([evaluated, others], ignore_index=True)).reset_index(drop=True)
+        low = pd.concat(self.low) if self.low else pd.DataFrame(columns=["class_id", "lower_bound_g"])
+        low = low[~low["class_id"].isin(done)].drop_duplicates("class_id")
+        n_classes = int(np.unique(np.concatenate(self.ids)).size) if self.ids else 0
+        return kept, n_classes, low
+
+
+def _rank_columns(frame: pd.DataFrame, top: int, top_per_group: int) -> None:
+    """``rank``, ``tie_with_previous``, ``clutch_rank`` and ``certificate`` of the merged ranking (in place)."""
+    frame["rank"] = np.arange(1, len(frame) + 1)
+    ties: list[bool] = []
+    clutch_rank: list[int | None] = []
+    cert: list[str | None] = []
+    prev: dict | None = None
+    n_ok = 0
+    per_count: dict[int, int] = {}
+    for r in frame.to_dict("records"):
+        tie = False
+        if prev is not None and r["evaluated"] and prev["evaluated"] and r["status"] == prev["status"] == "ok":
+            gap = max(np.nan_to_num(r["gap_pct"]), np.nan_to_num(prev["gap_pct"]))
+            tie = bool(r[OBJECTIVE_COLUMN] <= prev[OBJECTIVE_COLUMN] * (1 + gap / 100.0))
+        ties.append(tie)
+        prev = r
+        c_rank, c = None, None
+        if r["status"] == "ok":
+            n_ok += 1
+            g = int(r["n_clutches"])
+            per_count[g] = c_rank = per_count.get(g, 0) + 1
+            if r["evaluated"]:
+                c = "top" if n_ok <= top else ("clutches" if c_rank <= top_per_group else None)
+        clutch_rank.append(c_rank)
+        cert.append(c)
+    frame["tie_with_previous"] = ties
+    frame["clutch_rank"] = pd.array(clutch_rank, dtype="Int64")
+    frame["certificate"] = cert
+
+
+def _rows_as_dicts(frame: pd.DataFrame) -> list[dict]:
+    out = []
+    for rec in frame.to_dict("records"):
+        types = rec["mode_types"] if isinstance(rec["mode_types"], str) else ""
+        rec["mode_types"] = [int(t) for t in types.split(",") if t.strip()]
+        rec[OBJECTIVE_COLUMN] = None if pd.isna(rec[OBJECTIVE_COLUMN]) else float(rec[OBJECTIVE_COLUMN])
+        out.append(rec)
+    return out
+
+
+def _placed(entries: Sequence[tuple[int, dict]], frame: pd.DataFrame, low: pd.DataFrame, complete: bool) -> list[dict]:
+    """The presets (or ``--rank`` topologies) of the parts, placed in the merged ranking (one entry per name)."""
+    by_name: dict[str, dict] = {}
+    for _, e in entries:
+        have = by_name.get(e["name"])
+        if have is None or (e.get("in_space") and not have.get("in_space")):
+            by_name[e["name"]] = dict(e)
+    ok = frame[(frame["status"] == "ok") & frame["evaluated"]]
+    out = []
+    for e in by_name.values():
+        value = e.get(OBJECTIVE_COLUMN)
+        if not e.get("in_space") or value is None:
+            e.update(rank=None, rank_upper=None, undetermined_classes=None, rank_certified=False)
+            if not e.get("in_space"):
+                e.setdefault("note", "its class is in none of the parts merged")
+            out.append(e)
+            continue
+        rank = 1 + int((ok[OBJECTIVE_COLUMN] < value).sum())
+        if e.get("status") != "ok":
+            mine = frame[frame["design"] == e.get("design")]
+            rank = int(mine["rank"].iloc[0]) if len(mine) else rank
+        undetermined = int((low["lower_bound_g"] < value).sum())
+        e.update(rank=rank, rank_upper=rank + undetermined, undetermined_classes=undetermined,
+                 rank_certified=bool(complete and undetermined == 0))
+        out.append(e)
+    return out
+
+
+def _top_rows(frame: pd.DataFrame, summaries: Mapping[int, dict], k: int) -> list[dict]:
+    """The merged top ``k`` rows as in ``screen.json``: each one a part's JSON row (it is in that part's top)."""
+    by_design: dict[str, dict] = {}
+    for i in sorted(summaries):
+        for row in summaries[i]["rows"]:
+            by_design.setdefault(row["design"], row)
+            for m in row.get("members") or ():
+                by_design.setdefault(m, row)
+    out = []
+    for rec in frame.head(k).to_dict("records"):
+        members = [m for m in str(rec["members"]).split("; ") if m]
+        row = next((by_design[d] for d in [rec["design"], *members] if d in by_design), None)
+        if row is None:
+            raise InputFileError(f"merged top row {rec['rank']} ({rec['design']}) is in no part's top rows: "
+                                 "the parts were screened with another --top (screen them again)")
+        row = dict(row, rank=int(rec["rank"]), certificate=rec["certificate"], members=members,
+                   tie_with_previous=bool(rec["tie_with_previous"]))
+        out.append(row)
+    return out
+
+
+def merge_parts(folder: str | os.PathLike[str], keep: int = KEEP_ROWS) -> MergedScreen:
+    """Merge the finished parts in ``folder`` into one certified ranking.
+
+    Parameters
+    ----------
+    folder : path-like
+        The ``--out`` of ``hevpg screen --part I/N`` (it holds ``part-I-of-N/``).
+    keep : int
+        Rows of the merged CSV besides the evaluated classes (the best-ranked others).
+
+    Returns
+    -------
+    MergedScreen
+        Its ``summary["parts"]`` says which parts were found finished and which are missing;
+        the certificate covers the whole space only when none is.
+
+    Raises
+    ------
+    InputFileError
+        No parts, parts of different runs, or a part's files unreadable.
+    """
+    root = Path(folder)
+    count, found = _part_folders(root)
+    finished = {i: p for i, p in found.items() if (p / "screen.json").is_file() and (p / "screen.csv").is_file()}
+    if not finished:
+        raise InputFileError(f"{str(root)!r}: no part has finished yet (none has screen.json and screen.csv)")
+    summaries = {i: _read_summary(p / "screen.json", i, count) for i, p in finished.items()}
+    first = _check_same(summaries)
+    spec_part = first["part"]
+    placed = [(i, e) for i, s in summaries.items() for e in s.get("presets") or []]
+    ranked = [(i, e) for i, s in summaries.items() for e in s.get("ranked") or []]
+    values = [e.get(OBJECTIVE_COLUMN) for _, e in placed + ranked if e.get(OBJECTIVE_COLUMN) is not None]
+    collector = _Collector(keep, max(values) if values else -np.inf)
+    for i in sorted(finished):
+        for chunk in _chunks(finished[i] / "screen.csv"):
+            collector.add(chunk)
+    frame, n_classes, low = collector.frame()
+    top, top_per_group = int(spec_part["top"]), int(spec_part["top_per_group"])
+    _rank_columns(frame, top, top_per_group)
+    missing = [i for i in range(1, count + 1) if i not in finished]
+    complete = not missing
+    rows = _top_rows(frame, summaries, top)
+    dicts = _rows_as_dicts(frame)
+    presets = _placed(placed, frame, low, complete)
+    ranked_out = [dict(e, **best_design_has(dicts, e)) for e in _placed(ranked, frame, low, complete)]
+    best_per = [{"n_clutches": int(r["n_clutches"]), "clutch_rank": int(r["clutch_rank"]), "rank": int(r["rank"]),
+                 "design": r["design"], "total_fuel_g": r["total_fuel_g"], OBJECTIVE_COLUMN: r[OBJECTIVE_COLUMN]}
+                for r in dicts if r.get("certificate") in ("top", "clutches") and r["clutch_rank"] <= top_per_group]
+    summary: dict[str, Any] = {key: first.get(key) for key in ("pgs", "max_clutches", "cycles")}
+    summary.update(
+        designs=sum(int(s["designs"]) for s in summaries.values()), design_classes=n_classes,
+        distinct_modes=sum(int(s["distinct_modes"]) for s in summaries.values()),
+        dp_runs=sum(int(s["dp_runs"]) for s in summaries.values()),
+        runtime_s=float(sum(float(s["runtime_s"]) for s in summaries.values())), rows=rows,
+        dp_options=first.get("dp_options"), objective=first.get("objective"), weights=first.get("weights"),
+        soc_final=first.get("soc_final"), presets=presets, fewer=first.get("fewer"))
+    if ranked_out:
+        summary["ranked"] = ranked_out
+    if top_per_group:
+        summary["best_per_clutches"] = sorted(best_per, key=lambda e: (e["n_clutches"], e["clutch_rank"]))
+    summary["parts"] = {
+        "count": count, "present": sorted(finished), "missing": missing, "complete": complete,
+        "unfinished": sorted(set(found) - set(finished)), "space": spec_part["space"],
+        "layouts_of_space": spec_part.get("layouts_of_space"), "top": top, "top_per_group": top_per_group,
+        "csv_rows": "every DP-evaluated class and the best-ranked others", "csv_other_rows": int(keep),
+        "distinct_modes_note": "distinct_modes is summed over the parts (a mode of two parts counts twice)"}
+    return MergedScreen(root, frame, summary)
+
+
+def write_merged(merged: MergedScreen, plots: bool = True) -> list[Path]:
+    """Write the merged ``screen.csv``, ``screen.json``, ``top/screen-NN.yaml``, diagrams and ``report.html``.
+
+    Parameters
+    ----------
+    merged : MergedScreen
+    plots : bool
+        Also the lever diagrams of the top rows and ``best_by_count.png``.
+
+    Returns
+    -------
+    list of pathlib.Path
+    """
+    folder = merged.folder
+    path = folder / "screen.csv"
+    with atomic_write(path, newline="") as fh:
+        merged.frame.to_csv(fh, index=False)
+    written = [path, write_text_atomic(folder / "screen.json",
+                                       dumps_strict(stamped("screen", merged.summary), indent=1))]
+    if plots:
+        from hevpg_modes.io.plots.lever import write_lever_diagram  # lazy: matplotlib only when plots are asked for
+    for i, row in enumerate(merged.summary["rows"]):
+        if row.get("status") == "infeasible" or not row.get("topology"):
+            continue
+        stem = f"screen-{i + 1:02d}"
+        topology = load_topology(dict(row["topology"], name=stem))
+        target = folder / "top" / f"{stem}.yaml"
+        target.parent.mkdir(exist_ok=True)
+        written.append(write_text_atomic(target, topology.to_yaml()))
+        if plots:
+            written += write_lever_diagram(topology, folder / "diagrams", stem=stem)
+    written.append(write_report(folder, plots=plots))
+    return written

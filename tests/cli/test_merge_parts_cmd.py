@@ -1,0 +1,63 @@
+"""``hevpg screen --part I/N`` and ``hevpg merge-parts DIR``: the parts, their merge, and one-line errors."""
+
+from __future__ import annotations
+
+import pandas as pd
+import pytest
+
+from hevpg_modes.cli import main
+from hevpg_modes.cycles.drive_cycle import DriveCycle, load_cycle
+
+SCREEN = ["screen", "--pgs", "1", "--mg2-on-output", "--top", "3", "--no-progress", "--mode-cache", "off"]
+
+
+@pytest.fixture(scope="module")
+def short_csv(tmp_path_factory):
+    us06 = load_cycle("us06")
+    path = tmp_path_factory.mktemp("cycle") / "us06_20.csv"
+    DriveCycle("us06_20", us06.time_s[:21], us06.speed_m_s[:21]).to_frame().to_csv(path, index=False)
+    return path
+
+
+@pytest.mark.parametrize("part, match", [
+    ("3", "--part must be I/N"), ("a/b", "--part must be I/N"), ("0/3", "I must be from 1 to N"),
+    ("4/3", "I must be from 1 to N"), ("1/99", "the space has 6 layouts, so at most 6 parts"),
+])
+def test_a_bad_part_is_one_line(part, match, tmp_path, capsys):
+    assert main(SCREEN + ["--part", part, "--out", str(tmp_path / "run")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert match in err and len(err.splitlines()) == 1
+
+
+def test_a_part_needs_an_output_folder(capsys):
+    assert main(SCREEN + ["--part", "1/2"]) == 2
+    assert "--part needs --out DIR" in capsys.readouterr().err
+
+
+def test_parts_then_merge_print_the_whole_ranking(short_csv, tmp_path, capsys):
+    out = tmp_path / "run"
+    whole = tmp_path / "whole"
+    assert main(SCREEN + ["--cycle", str(short_csv), "--out", str(whole)]) == 0
+    for i in (1, 2):
+        assert main(SCREEN + ["--cycle", str(short_csv), "--part", f"{i}/2", "--out", str(out)]) == 0
+    assert sorted(p.name for p in out.iterdir() if p.is_dir()) == ["part-1-of-2", "part-2-of-2"]
+    capsys.readouterr()
+    assert main(["merge-parts", str(out), "--no-plots"]) == 0
+    text = capsys.readouterr().out
+    assert "2 parts: 2 merged" in text and "certified: yes" in text
+    merged, alone = pd.read_csv(out / "screen.csv"), pd.read_csv(whole / "screen.csv")
+    top = alone[alone["certificate"] == "top"]
+    assert list(merged[merged["certificate"] == "top"]["class_id"]) == list(top["class_id"])
+
+
+def test_merge_parts_errors_are_one_line(tmp_path, capsys):
+    assert main(["merge-parts", str(tmp_path / "none")]) == 2
+    assert "no folder" in capsys.readouterr().err
+    assert main(["merge-parts", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "no part folders" in err and len(err.splitlines()) == 1
+    (tmp_path / "part-1-of-2").mkdir()
+    assert main(["merge-parts", str(tmp_path)]) == 2
+    assert "no part has finished yet" in capsys.readouterr().err
+    assert main(["merge-parts", str(tmp_path), "--keep", "0"]) == 2
+    assert "--keep" in capsys.readouterr().err

@@ -1,0 +1,112 @@
+"""A space screened in parts and merged is the space screened whole: same certified top, ranks and class count."""
+
+from __future__ import annotations
+
+import shutil
+
+import pytest
+
+from hevpg_modes.cycles.drive_cycle import DriveCycle, load_cycle
+from hevpg_modes.design.screening import build_space, make_screen_spec, screen
+from hevpg_modes.design.screening.designs import space_part
+from hevpg_modes.errors import EnumerationError, InputFileError
+from hevpg_modes.io.outputs.merge import merge_parts, part_folder_name, write_merged
+from hevpg_modes.io.outputs.report import certificate, read_screen_folder
+from hevpg_modes.io.outputs.screening import write_screen
+
+SPEC = make_screen_spec(2, layouts=tuple(range(12)), max_clutches=2)
+TOP = 5
+
+
+@pytest.fixture(scope="module")
+def short_cycle():
+    """The first 30 s of US06: a fraction of a second per DP."""
+    us06 = load_cycle("us06")
+    return DriveCycle("us06-30", us06.time_s[:31], us06.speed_m_s[:31])
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory, short_cycle):
+    """The whole space, and its three parts written as ``hevpg screen --part I/3 --out ROOT`` writes them."""
+    root = tmp_path_factory.mktemp("parts")
+    # A class in the middle of the space, ranked in both runs.
+    ranked = build_space(SPEC).classes[7].representative.to_topology(SPEC.enumeration.ratios, name="ranked")
+    kw = dict(top=TOP, presets=False, mode_cache="off", rank=[ranked])
+    whole = screen(SPEC, [short_cycle], **kw)
+    part_classes = 0
+    for i in (1, 2, 3):
+        part, n_layouts = space_part(SPEC, i, 3)
+        res = screen(part, [short_cycle], **kw)
+        part_classes += res.counts["design_classes"]
+        res.part = {"index": i, "count": 3, "layouts": len(part.layouts), "layouts_of_space": n_layouts,
+                    "top": TOP, "top_per_group": 1, "space": repr(SPEC)}
+        write_screen(res, root / part_folder_name(i, 3), plots=False)
+    return whole, root, part_classes
+
+
+def test_parts_split_the_layouts_round_robin_and_cover_the_space():
+    parts = [space_part(SPEC, i, 3)[0].layouts for i in (1, 2, 3)]
+    assert parts == [(0, 3, 6, 9), (1, 4, 7, 10), (2, 5, 8, 11)]
+    with pytest.raises(EnumerationError, match="at most 12 parts"):
+        space_part(SPEC, 1, 13)
+    with pytest.raises(EnumerationError, match="from 1 to 3"):
+        space_part(SPEC, 4, 3)
+
+
+def test_the_merged_top_is_the_whole_space_top(runs):
+    whole, root, part_classes = runs
+    merged = merge_parts(root)
+    frame = whole.to_frame()
+    want = frame[frame["certificate"] == "top"][["class_id", "objective_g"]]
+    got = merged.frame[merged.frame["certificate"] == "top"][["class_id", "objective_g"]]
+    assert list(got["class_id"]) == list(want["class_id"])
+    assert got["objective_g"].tolist() == pytest.approx(want["objective_g"].tolist(), rel=1e-12)
+    assert [r["objective_g"] for r in merged.summary["rows"]] == pytest.approx(want["objective_g"].tolist())
+    # Classes that hold designs of two parts are one row: the parts' class counts add up to more.
+    assert merged.summary["design_classes"] == whole.counts["design_classes"] < part_classes
+    assert merged.summary["designs"] == whole.counts["designs"]
+    assert merged.parts["complete"] and merged.parts["missing"] == []
+
+
+def test_a_ranked_topology_gets_the_rank_of_the_whole_space(runs):
+    whole, root, _ = runs
+    entry = merge_parts(root).summary["ranked"][0]
+    want = whole.ranked[0]
+    assert (entry["rank"], entry["rank_certified"]) == (want["rank"], want["rank_certified"])
+    assert entry["best_objective_g"] == pytest.approx(want["best_objective_g"])
+
+
+def test_the_merged_folder_is_a_screening_folder_whose_certificate_rechecks(runs, tmp_path):
+    _, root, _ = runs
+    folder = tmp_path / "merged"
+    shutil.copytree(root, folder)
+    write_merged(merge_parts(folder), plots=False)
+    cert = certificate(read_screen_folder(folder))
+    assert cert["certified"] is True
+    assert (folder / "report.html").is_file() and (folder / "top" / "screen-01.yaml").is_file()
+
+
+def test_a_missing_part_is_named_and_the_certificate_covers_the_others_only(runs, tmp_path):
+    _, root, _ = runs
+    folder = tmp_path / "partial"
+    shutil.copytree(root, folder)
+    (folder / part_folder_name(2, 3) / "screen.json").unlink()
+    merged = merge_parts(folder)
+    assert merged.parts["missing"] == [2] and merged.parts["unfinished"] == [2]
+    assert not merged.parts["complete"]
+    assert not merged.summary["ranked"][0]["rank_certified"]
+    write_merged(merged, plots=False)
+    cert = certificate(read_screen_folder(folder))
+    assert cert["certified"] is None and "1 missing" in cert["why"]
+
+
+def test_parts_of_other_runs_are_refused(runs, tmp_path):
+    _, root, _ = runs
+    folder = tmp_path / "mixed"
+    shutil.copytree(root, folder)
+    path = folder / part_folder_name(3, 3) / "screen.json"
+    path.write_text(path.read_text().replace('"max_clutches": 2', '"max_clutches": 3'))
+    with pytest.raises(InputFileError, match="differ in max_clutches"):
+        merge_parts(folder)
+    with pytest.raises(InputFileError, match="no part folders"):
+        merge_parts(tmp_path)
