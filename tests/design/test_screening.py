@@ -407,3 +407,21 @@ def test_a_rank_budget_gives_a_certified_interval_around_the_exact_rank(short_cy
     assert not interval["rank_certified"] and interval["undetermined_classes"] > 0
     assert interval["rank"] <= exact_rank <= interval["rank_upper"]
     assert interval["rank_upper"] - interval["rank"] == interval["undetermined_classes"]
+
+
+def test_the_large_batches_of_an_exact_rank_dp_the_same_classes(short_cycle, monkeypatch):
+    """Past the certificates the floor alone keeps a pair, so batching those pairs 8 to a batch changes nothing."""
+    import hevpg_modes.design.screening.branch as branch
+
+    spec = make_screen_spec(1, either_mg_on_output=True)
+    every = screen(spec, [short_cycle], top=2, presets=False)
+    worst = max((i for i, r in enumerate(every.rows) if r["status"] == "ok" and r["evaluated"]),
+                key=lambda i: every.rows[i]["objective_g"])
+    runs = {}
+    for factor in (1, branch._FLOOR_BATCH):
+        monkeypatch.setattr(branch, "_FLOOR_BATCH", factor)
+        res = screen(spec, [short_cycle], top=2, presets=False, rank=[every.topology(worst)])
+        runs[factor] = ({r["design"]: r["objective_g"] for r in res.rows if r["evaluated"]}, res.ranked[0]["rank"],
+                        res.counts["dp_runs"])
+    assert branch._FLOOR_BATCH == 8 and runs[1] == runs[8]
+    assert runs[8][2] > 2 * 4  # more DPs than two plain batches: the floor's batches were used

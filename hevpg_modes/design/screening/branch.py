@@ -58,6 +58,10 @@ _MODE_CHUNK = 64
 _PRUNE_RTOL = 1e-9
 #: Pairs whose transition bound is computed together (one vectorised call per variant).
 _TIGHT_CHUNK = 64
+#: Batches this many times larger once the pairs left are kept by the floor alone (an exact rank): each of
+#: them is DP-ed whatever the results so far, so a batch needs no certificate between its DPs, and larger
+#: batches keep the workers busy (fewer waits for a batch's slowest DP).
+_FLOOR_BATCH = 8
 
 
 class Runner:
@@ -540,12 +544,13 @@ def branch_and_bound(variants: Sequence[Variant], top: int, runner: Runner, n_ba
     floor_dps = 0  # new DPs spent on pairs only the floor keeps
     while queue:
         cutoff_of = _Cutoffs(variants, best, best_of, top, top_per_group, floor, all_groups)
-        # What the certificates alone would DP (only needed to count the floor's own DPs against a budget).
-        without_floor = (None if floor_budget is None else
+        # What the certificates alone would DP: a pair past them is kept by the floor alone (and counted
+        # against its budget).  The certificates only tighten, so such a pair stays so until it is DP-ed.
+        without_floor = (None if floor == -np.inf else
                          _Cutoffs(variants, best, best_of, top, top_per_group, -np.inf, all_groups))
         stop = cutoff_of.stop
         batch: list[tuple[int, int]] = []
-        while queue and len(batch) < n_batch:
+        while queue and len(batch) < n_batch * _FLOOR_BATCH:
             lb, v, i, tight = queue[0]
             if lb > stop:
                 queue = []
@@ -553,6 +558,9 @@ def branch_and_bound(variants: Sequence[Variant], top: int, runner: Runner, n_ba
             if lb > cutoff_of(v, i):
                 heapq.heappop(queue)  # pruned: its bound already exceeds every certificate it could enter
                 continue
+            floor_only = without_floor is not None and lb > without_floor(v, i)
+            if len(batch) >= n_batch and not floor_only:
+                break  # past a plain batch, only pairs the floor alone keeps (DP-ed whatever the results)
             if not tight:
                 if variants[v].needs_tightening(i):
                     next_plain = _tighten_next(variants, items, next_plain, cutoff_of, stop, queue)
@@ -563,7 +571,7 @@ def branch_and_bound(variants: Sequence[Variant], top: int, runner: Runner, n_ba
                     heapq.heappop(queue)  # the plain entry of a pair tightened already
                 continue
             heapq.heappop(queue)
-            if without_floor is not None and floor_budget is not None and lb > without_floor(v, i):
+            if floor_only and floor_budget is not None:
                 if class_id(variants[v].space.classes[i].keys) not in variants[v].done:
                     if floor_dps >= floor_budget:
                         continue  # past the budget: left unevaluated (the rank becomes an interval)
