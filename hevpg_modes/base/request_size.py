@@ -25,6 +25,7 @@ __all__ = ["SUPPORTED_PGS", "estimated_states_per_layout", "check_request_size",
            "SizeLimit", "LIMITS", "GIB", "SIM_STEP_BYTES", "limit_of", "size_limits", "check_size",
            "clutch_states", "dp_memory_bytes", "simulation_steps", "simulation_memory_bytes",
            "check_clutch_states", "check_simulation_size", "SCREEN_DESIGN_BYTES", "screen_space_memory_bytes",
+           "SCREEN_MODE_STEP_BYTES", "check_screen_modes_size",
            "check_screen_space_size"]
 
 #: One gibibyte [bytes].
@@ -327,6 +328,39 @@ def check_screen_space_size(n_designs: int, what: str) -> None:
     check_size("memory_gib", screen_space_memory_bytes(n_designs) / GIB,
                f"screening {what}: {int(n_designs):,} designs of about {SCREEN_DESIGN_BYTES} bytes each",
                "give fewer --clutches")
+
+
+#: Memory of the summaries of one distinct mode per cycle step in the main process [bytes]: the stacked table
+#: (79 B: the Lagrangian minima at 8 multipliers 64 B, largest charge 8 B, smallest speeds 6 B, feasibility 1 B)
+#: and the per-mode summaries it is stacked from (measured: the 96 264 distinct modes of part 1 of 20 of the 3-PG
+#: two-link space on US06's 600 steps, 11.8 GB peak with its 3.3 M designs: about 165 B; rounded up).
+SCREEN_MODE_STEP_BYTES = 170
+
+
+def check_screen_modes_size(n_designs: int, n_modes: int, n_steps: int, what: str) -> None:
+    """Refuse a screening whose design space and mode summaries would need more memory than the ``memory_gib`` limit.
+
+    Known after the key phase (the distinct modes), before the mode phase allocates their summaries.
+
+    Parameters
+    ----------
+    n_designs : int
+    n_modes : int
+        Distinct operating modes of the space.
+    n_steps : int
+        Steps of every screened cycle together.
+    what : str
+        The space, for the message.
+
+    Raises
+    ------
+    RequestTooLargeError
+    """
+    estimate = screen_space_memory_bytes(n_designs) + int(n_modes) * int(n_steps) * SCREEN_MODE_STEP_BYTES
+    check_size("memory_gib", estimate / GIB,
+               f"screening {what}: {int(n_designs):,} designs and the summaries of {int(n_modes):,} distinct modes "
+               f"over {int(n_steps):,} cycle steps (about {SCREEN_MODE_STEP_BYTES} bytes a mode and step)",
+               "screen the space in more parts (--part I/N)")
 
 
 #: PG counts the exhaustive enumeration supports.

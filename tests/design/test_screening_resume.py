@@ -170,3 +170,21 @@ def test_the_runner_writes_each_phase_estimate_and_counts_batches_on_one_bar():
     silent = Runner(None, False)
     silent.note("nothing")  # no log: nothing written, no error
     assert silent.map(abs, [(-1,)], "x") == [1]
+
+
+def test_a_space_whose_mode_summaries_exceed_the_memory_limit_is_refused_before_the_mode_phase(short_cycle,
+                                                                                              monkeypatch):
+    from hevpg_modes.base.request_size import SCREEN_MODE_STEP_BYTES, check_screen_modes_size
+
+    monkeypatch.setattr(branch, "summarise_and_store", lambda *a: pytest.fail("summarised a refused space"))
+    steps = short_cycle.n_steps
+    # Room for the 96 designs and the summaries of 61 of the space's 62 distinct modes over the cycle's steps.
+    limit = (96 * SCREEN_DESIGN_BYTES + 61 * steps * SCREEN_MODE_STEP_BYTES) / 2**30
+    with size_limits(memory_gib=limit), pytest.raises(RequestTooLargeError,
+                                                      match=f"62 distinct modes over {steps} cycle steps.*--part I/N"):
+        screen(SPEC, [short_cycle], top=3, presets=False, mode_cache="off")
+    limit = (96 * SCREEN_DESIGN_BYTES + 62 * steps * SCREEN_MODE_STEP_BYTES) / 2**30
+    with size_limits(memory_gib=limit):
+        check_screen_modes_size(96, 62, steps, "the space")  # room for exactly the 62: no error
+        with pytest.raises(RequestTooLargeError):
+            check_screen_modes_size(96, 63, steps, "the space")

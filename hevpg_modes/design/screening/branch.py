@@ -31,6 +31,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from tqdm import tqdm
 
+from hevpg_modes.base.request_size import check_screen_modes_size
 from hevpg_modes.design.objective import OBJECTIVE_COLUMN, Objective
 from hevpg_modes.design.screening.bound import ClassBounds, ModeTable, class_bounds, mode_table, transition_bounds
 from hevpg_modes.design.screening.mode_store import ModeStore, open_mode_store, summarise_and_store
@@ -237,6 +238,10 @@ def _summaries(space, cycles, grid, soc_final, powertrain, runner, store, n_work
         return per_key
     chunks = [keys[i:i + key_chunk] for i in range(0, len(keys), key_chunk)]
     rel = runner.map(key_relations, [(ch, inertias, e.max_dof) for ch in chunks], f"keys{label}")
+    # Before any summary is computed or read: the space and the summaries of all its modes must fit.
+    check_screen_modes_size(space.n_designs, len({rk for _, found in rel for rk in found}),
+                            sum(c.n_steps for c in cycles),
+                            f"{e.n_pgs} PG(s), {e.links} link(s), at most {space.spec.max_clutches} clutches")
     modes: dict = {}
     for _, found in rel:
         for rk, m in found.items():
