@@ -23,10 +23,10 @@ from hevpg_modes.constants import DEFAULT_CYCLE
 from hevpg_modes.design.objective import Objective
 from hevpg_modes.design.performance.requirements import parse_requirements_text
 from hevpg_modes.design.screening import make_screen_spec, screen
-from hevpg_modes.design.screening.designs import space_part
 from hevpg_modes.design.screening.mode_store import clear_mode_cache, resolve_mode_cache
 from hevpg_modes.design.screening.references import rank_text
 from hevpg_modes.design.screening.run import SCREEN_SOC_FINAL_OPTIONS
+from hevpg_modes.design.screening.space import space_part
 from hevpg_modes.design.sizing import size_screen, variant_grid
 from hevpg_modes.errors import DPOptionError, OptionError
 from hevpg_modes.io.outputs.merge import part_folder_name

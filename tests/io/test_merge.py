@@ -8,7 +8,7 @@ import pytest
 
 from hevpg_modes.cycles.drive_cycle import DriveCycle, load_cycle
 from hevpg_modes.design.screening import build_space, make_screen_spec, screen
-from hevpg_modes.design.screening.designs import space_part
+from hevpg_modes.design.screening.space import space_part
 from hevpg_modes.errors import EnumerationError, InputFileError
 from hevpg_modes.io.outputs.merge import merge_parts, part_folder_name, write_merged
 from hevpg_modes.io.outputs.report import certificate, read_screen_folder

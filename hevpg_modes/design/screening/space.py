@@ -43,6 +43,7 @@ from hevpg_modes.design.screening.designs import (
     disconnect_candidates,
     disconnect_shafts,
     element_name,
+    space_part,
 )
 from hevpg_modes.errors import EnumerationError
 from hevpg_modes.gears.exact_linalg import nullspace
@@ -56,7 +57,7 @@ from hevpg_modes.layouts.layout import Layout, clutch_candidates, join, unique_l
 #: Layouts per task (and per resume file) of the design-space build: a few seconds of work for 2 PGs.
 LAYOUT_CHUNK = 16
 
-__all__ = ["disconnect_shafts", "disconnect_candidates", "element_name", "ScreenSpec", "make_screen_spec",
+__all__ = ["disconnect_shafts", "disconnect_candidates", "element_name", "ScreenSpec", "make_screen_spec", "space_part",
            "DesignRecord", "DesignClass", "DesignSpace", "build_space", "space_layouts",
            "RATIO_ORDERS", "LAYOUT_CHUNK", "space_chunks", "design_count", "SpacePart", "chunk_designs", "SpaceMerger",
            "SpaceCheckpoint", "paused_gc"]
