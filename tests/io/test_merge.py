@@ -110,3 +110,15 @@ def test_parts_of_other_runs_are_refused(runs, tmp_path):
         merge_parts(folder)
     with pytest.raises(InputFileError, match="no part folders"):
         merge_parts(tmp_path)
+
+
+def test_a_damaged_part_csv_is_one_error(runs, tmp_path):
+    _, root, _ = runs
+    folder = tmp_path / "damaged"
+    shutil.copytree(root, folder)
+    path = folder / part_folder_name(1, 3) / "screen.csv"
+    lines = path.read_text().splitlines()
+    lines[1] = "not-hex" + lines[1][lines[1].index(","):]
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(InputFileError, match="class_id that is not the 16 hex digits"):
+        merge_parts(folder)

@@ -194,7 +194,11 @@ class _Collector:
             self.columns = list(chunk.columns)
         elif list(chunk.columns) != self.columns:
             raise InputFileError("the parts' screen.csv files have different columns: they are parts of different runs")
-        self.ids.append(np.array([int(c, 16) for c in chunk["class_id"]], dtype=np.uint64))
+        try:
+            self.ids.append(np.array([int(c, 16) for c in chunk["class_id"]], dtype=np.uint64))
+        except (TypeError, ValueError):
+            raise InputFileError("a part's screen.csv has a class_id that is not the 16 hex digits the screen "
+                                 "writes: it was edited or is not a screening CSV") from None
         self.evaluated.append(chunk[chunk["evaluated"]])
         rest = chunk[~chunk["evaluated"]]
         ok = rest[(rest["status"] == "ok") & (rest["lower_bound_g"] < self.limit)]
