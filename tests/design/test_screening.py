@@ -348,6 +348,10 @@ def test_a_preset_outside_the_space_says_why():
     assert "--disconnects" in absence_note(make_screen_spec(1, mg2_on_output=True), load_topology("1PG-1"))
     assert "clutch set" in absence_note(make_screen_spec(2, links=1, max_clutches=2, ratio_orders="all"),
                                         load_topology("2PG-2"))
+    # the two-mode's space: 2PG-1's layout and clutches fit, its ratios do not
+    note = absence_note(make_screen_spec(2, links=1, max_clutches=4, ratio="10/7,2.69", ratio_orders="all"),
+                        load_topology("2PG-1"))
+    assert "its gear ratios (13/5,263/100) are not this space's (10/7,269/100): screen with --ratio" in note
 
 
 @pytest.mark.slow

@@ -21,6 +21,8 @@ from __future__ import annotations
 import os
 from collections.abc import Sequence
 
+import sympy as sp
+
 from hevpg_modes.base.data_files import MAX_TABLE_BYTES, parse_json_text, path_excerpt, read_text_file
 from hevpg_modes.constants import THESIS_PRESETS
 from hevpg_modes.design.objective import OBJECTIVE_COLUMN, Objective
@@ -86,6 +88,12 @@ def absence_note(spec: ScreenSpec, topology: Topology) -> str:
         return "its components are not all on gear nodes (standalone shafts: see --disconnects)"
     if layout.n_pgs != spec.n_pgs:
         return f"it has {layout.n_pgs} gears"
+    own = sorted(sp.Rational(g.ring_to_sun) for g in topology.gears)
+    screened = sorted(sp.Rational(R, S) for R, S in spec.enumeration.ratios)
+    if own != screened:
+        text = ",".join(str(r) for r in own)
+        return (f"its gear ratios ({text}) are not this space's ({','.join(str(r) for r in screened)}): "
+                f"screen with --ratio {text}")
     layouts = set(space_layouts(spec))
     if layout in layouts:
         return f"its layout is in this space, its clutch set is not (it has {len(topology.clutches)} clutches)"
