@@ -57,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
     check_positive(args.keep, "--keep", allow_none=False, minimum=1)
     # One merge at a time, and not while a run writes into DIR itself.
     with OutputLock(args.dir):
-        merged = merge_parts(args.dir, keep=args.keep)
+        merged = merge_parts(args.dir, keep=args.keep, log=log)
         written = write_merged(merged, plots=not args.no_plots)
     log(f"wrote {len(written)} files to {args.dir}")
     if args.json:

@@ -43,7 +43,9 @@ def test_parts_then_merge_print_the_whole_ranking(short_csv, tmp_path, capsys):
     assert sorted(p.name for p in out.iterdir() if p.is_dir()) == ["part-1-of-2", "part-2-of-2"]
     capsys.readouterr()
     assert main(["merge-parts", str(out), "--no-plots"]) == 0
-    text = capsys.readouterr().out
+    printed = capsys.readouterr()
+    text = printed.out
+    assert "merge: part 2 of 2 read" in printed.err  # progress on stderr, the table on stdout
     assert "2 parts: 2 merged" in text and "certified: yes" in text
     merged, alone = pd.read_csv(out / "screen.csv"), pd.read_csv(whole / "screen.csv")
     top = alone[alone["certificate"] == "top"]

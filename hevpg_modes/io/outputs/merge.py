@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import os
 import re
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -308,7 +308,8 @@ def _top_rows(frame: pd.DataFrame, summaries: Mapping[int, dict], k: int) -> lis
     return out
 
 
-def merge_parts(folder: str | os.PathLike[str], keep: int = KEEP_ROWS) -> MergedScreen:
+def merge_parts(folder: str | os.PathLike[str], keep: int = KEEP_ROWS,
+                log: Callable[[str], object] | None = None) -> MergedScreen:
     """Merge the finished parts in ``folder`` into one certified ranking.
 
     Parameters
@@ -317,6 +318,8 @@ def merge_parts(folder: str | os.PathLike[str], keep: int = KEEP_ROWS) -> Merged
         The ``--out`` of ``hevpg screen --part I/N`` (it holds ``part-I-of-N/``).
     keep : int
         Rows of the merged CSV besides the evaluated classes (the best-ranked others).
+    log : callable, optional
+        Called with one line per part read (``hevpg merge-parts`` writes them to stderr).
 
     Returns
     -------
@@ -341,9 +344,13 @@ def merge_parts(folder: str | os.PathLike[str], keep: int = KEEP_ROWS) -> Merged
     ranked = [(i, e) for i, s in summaries.items() for e in s.get("ranked") or []]
     values = [e.get(OBJECTIVE_COLUMN) for _, e in placed + ranked if e.get(OBJECTIVE_COLUMN) is not None]
     collector = _Collector(keep, max(values) if values else -np.inf)
-    for i in sorted(finished):
+    for n, i in enumerate(sorted(finished), 1):
+        n_rows = 0
         for chunk in _chunks(finished[i] / "screen.csv"):
             collector.add(chunk)
+            n_rows += len(chunk)
+        if log is not None:
+            log(f"merge: part {i} of {count} read ({n_rows:,} classes; {n} of {len(finished)} finished parts)")
     frame, n_classes, low = collector.frame()
     top, top_per_group = int(spec_part["top"]), int(spec_part["top_per_group"])
     _rank_columns(frame, top, top_per_group)
