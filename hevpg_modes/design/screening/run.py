@@ -71,10 +71,12 @@ if TYPE_CHECKING:  # the type only: Dask is the optional [cluster] extra
 _KEY_CHUNK = KEY_CHUNK
 #: Measured costs of the phases (2 cores, AMD EPYC; docs/screening.md, "Large spaces"), for the estimates only:
 #: CPU seconds per design of the space build, per column-space key of the exact algebra, per distinct mode and
-#: cycle step of the summaries (0.035 s per mode on the 600 steps of US06), and wall seconds per DP and step.
+#: cycle step of the summaries (0.010 s per mode on the 600 steps of US06: measured 4.4 ms CPU for 2-PG modes,
+#: ``bench_screen.py --mode-phase``, and about 8 ms for the modes of a 3-PG two-link part, RESULTS S16), and wall
+#: seconds per DP and step.
 _BUILD_CPU_S_PER_DESIGN = 40e-6
 _KEY_CPU_S = 2.7e-3
-_MODE_CPU_S_PER_STEP = 0.035 / 600
+_MODE_CPU_S_PER_STEP = 0.010 / 600
 _DP_S_PER_STEP = 1.0 / 600
 #: The final-SoC conditions the screening's bounds certify.
 SCREEN_SOC_FINAL_OPTIONS = ("sustain", "free")
