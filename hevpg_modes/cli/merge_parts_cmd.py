@@ -73,6 +73,9 @@ def _print(merged) -> None:
     print(f"{parts['count']} parts: {len(parts['present'])} merged"
           + (f", missing {_listed(parts['missing'])}" if parts["missing"] else "")
           + (f" (unfinished: {_listed(parts['unfinished'])})" if parts["unfinished"] else ""))
+    if parts["missing"]:
+        print(f"to finish: run the parts' hevpg screen command with --part I/{parts['count']} --out "
+              f"{merged.folder} for each missing I (an unfinished part resumes), then hevpg merge-parts again")
     print(f"{s['designs']:,} designs, {s['design_classes']:,} classes, {s['dp_runs']:,} DPs, "
           f"{s['runtime_s']:.1f} s over the parts; cycles {', '.join(s['cycles'])}")
     verdict = {True: "yes", False: "no", None: "not for the whole space"}[cert["certified"]]

@@ -47,9 +47,15 @@ def test_parts_then_merge_print_the_whole_ranking(short_csv, tmp_path, capsys):
     text = printed.out
     assert "merge: part 2 of 2 read" in printed.err  # progress on stderr, the table on stdout
     assert "2 parts: 2 merged" in text and "certified: yes" in text
+    assert "to finish" not in text
     merged, alone = pd.read_csv(out / "screen.csv"), pd.read_csv(whole / "screen.csv")
     top = alone[alone["certificate"] == "top"]
     assert list(merged[merged["certificate"] == "top"]["class_id"]) == list(top["class_id"])
+    (out / "part-2-of-2" / "screen.json").unlink()  # as if part 2 had not finished
+    assert main(["merge-parts", str(out), "--no-plots"]) == 0
+    text = capsys.readouterr().out
+    assert "2 parts: 1 merged, missing 2 (unfinished: 2)" in text and "--part I/2" in text
+    assert "certified: not for the whole space" in text
 
 
 def test_merge_parts_errors_are_one_line(tmp_path, capsys):
