@@ -69,3 +69,8 @@ def test_merge_parts_errors_are_one_line(tmp_path, capsys):
     assert "no part has finished yet" in capsys.readouterr().err
     assert main(["merge-parts", str(tmp_path), "--keep", "0"]) == 2
     assert "--keep" in capsys.readouterr().err
+
+
+def test_a_part_of_a_sizing_run_is_refused(tmp_path, capsys):
+    assert main(SCREEN + ["--part", "1/2", "--mg2-scale", "1,1.5", "--out", str(tmp_path / "run")]) == 2
+    assert "--part splits a plain screening" in capsys.readouterr().err
