@@ -306,6 +306,8 @@ def run(args: argparse.Namespace) -> int:
     """
     if getattr(args, "part", None) is not None:
         index, count = _parse_part(args.part)
+        if _sizing_requested(args):
+            raise OptionError("--part splits a plain screening; it does not take sizing options")
         if args.out is None:
             raise OptionError("--part needs --out DIR: the parts go to DIR/part-I-of-N, and hevpg merge-parts DIR "
                               "ranks them together")
@@ -331,8 +333,6 @@ def _run_screen(args: argparse.Namespace) -> int:
                             disconnects=args.disconnects, reach=args.reach, ratio_orders=args.ratio_orders)
     part = None
     if getattr(args, "part", None) is not None:
-        if _sizing_requested(args):
-            raise OptionError("--part splits a plain screening; it does not take sizing options")
         whole = spec
         spec, n_layouts = space_part(spec, *args.part)
         part = {"index": args.part[0], "count": args.part[1], "layouts": len(spec.layouts),

@@ -74,3 +74,4 @@ def test_merge_parts_errors_are_one_line(tmp_path, capsys):
 def test_a_part_of_a_sizing_run_is_refused(tmp_path, capsys):
     assert main(SCREEN + ["--part", "1/2", "--mg2-scale", "1,1.5", "--out", str(tmp_path / "run")]) == 2
     assert "--part splits a plain screening" in capsys.readouterr().err
+    assert not (tmp_path / "run").exists()  # refused before any folder is made
