@@ -71,6 +71,7 @@ __all__ = [
     "output_torque_range",
     "pareto_mask",
     "iter_mode_chunks",
+    "mode_chunk_rows",
     "points_per_row",
     "CANDIDATE_FIELDS",
 ]
@@ -513,6 +514,39 @@ def iter_mode_chunks(mode: OperatingMode, powertrain: Powertrain, w_out: np.ndar
         :func:`evaluate_mode`'s fields, one row per step of ``ks`` (a braking
         step's brake levels merged into its row).
     """
+    for ks, rows, brake_frac in mode_chunk_rows(mode, braking, grid, chunk_points):
+        res = evaluate_mode(mode, powertrain, w_out[rows], target[rows], grid, brake_frac=brake_frac)
+        if brake_frac is None:
+            yield ks, res
+        else:
+            yield ks, {name: a.reshape(ks.size, -1) for name, a in res.items()}
+
+
+def mode_chunk_rows(mode: OperatingMode, braking: np.ndarray, grid: ControlGrid,
+                    chunk_points: int) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray | None]]:
+    """The chunks in which one mode is evaluated over a cycle: traction steps, then braking steps.
+
+    The one chunking of the DP's candidates (:func:`iter_mode_chunks`) and of
+    the screening's mode summaries, which must see the same grid points.
+
+    Parameters
+    ----------
+    mode : OperatingMode
+    braking : ndarray of bool
+        Steps that brake (each is evaluated once per friction-brake level).
+    grid : ControlGrid
+    chunk_points : int
+        Grid points per chunk (bounds memory).
+
+    Yields
+    ------
+    ks : ndarray of int
+        The chunk's step indices.
+    rows : ndarray of int
+        The step of each evaluated row: ``ks``, or each braking step once per brake level.
+    brake_frac : ndarray or None
+        Each row's fraction of the admissible regeneration (None: traction rows).
+    """
     levels_brake = grid.n_brake_engine if mode.engine_on else grid.n_brake
     fracs = np.linspace(1.0, 0.0, max(levels_brake, 1))
     per_row = points_per_row(mode, grid)
@@ -522,11 +556,9 @@ def iter_mode_chunks(mode: OperatingMode, powertrain: Powertrain, w_out: np.ndar
         for start in range(0, idx.size, rows_per_chunk):
             ks = idx[start:start + rows_per_chunk]
             if is_brake:
-                kk = np.repeat(ks, levels)
-                res = evaluate_mode(mode, powertrain, w_out[kk], target[kk], grid, brake_frac=np.tile(fracs, ks.size))
-                yield ks, {name: a.reshape(ks.size, -1) for name, a in res.items()}
+                yield ks, np.repeat(ks, levels), np.tile(fracs, ks.size)
             else:
-                yield ks, evaluate_mode(mode, powertrain, w_out[ks], target[ks], grid)
+                yield ks, ks, None
 
 
 def points_per_row(mode: OperatingMode, grid: ControlGrid) -> int:

@@ -35,7 +35,7 @@ from hevpg_modes.base.run_control import tune_worker_malloc
 from hevpg_modes.components.params import Powertrain, load_powertrain
 from hevpg_modes.constants import ENG, MG1, MG2
 from hevpg_modes.energy.accounting import battery_energy_j, equivalence_g_per_j
-from hevpg_modes.energy.candidates import iter_mode_chunks, points_per_row
+from hevpg_modes.energy.candidates import iter_mode_chunks, mode_chunk_rows, points_per_row
 from hevpg_modes.energy.control_grid import ControlGrid, resolve_grid
 from hevpg_modes.energy.mode_evaluation import evaluate_mode_lean
 from hevpg_modes.energy.operating_modes import OperatingMode, StepDemand, step_demand
@@ -261,7 +261,7 @@ def mode_summary(mode: OperatingMode, powertrain: Powertrain, demand: StepDemand
 
     The same grid points as ``generate_candidates`` (traction steps at the
     demand; braking steps with every regeneration level of the mode merged),
-    in the same chunks as the DP's (``candidates.iter_mode_chunks``), reduced
+    in the same chunks as the DP's (``candidates.mode_chunk_rows``), reduced
     without building the candidate set: only the feasible points' fuel and
     battery power are computed
     (:func:`~hevpg_modes.energy.mode_evaluation.evaluate_mode_lean`).  Equal
@@ -290,22 +290,12 @@ def mode_summary(mode: OperatingMode, powertrain: Powertrain, demand: StepDemand
     dt = float(demand.dt_s)
     n = w_out.size
     summary = (np.zeros(n, dtype=bool), np.full((len(mus), n), np.inf), np.full(n, -np.inf), np.zeros((3, n)))
-    braking = t_dem < 0.0
-    levels_brake = grid.n_brake_engine if mode.engine_on else grid.n_brake
-    fracs = np.linspace(1.0, 0.0, max(levels_brake, 1))
     per_row = points_per_row(mode, grid)
-    for idx, is_brake in ((np.flatnonzero(~braking), False), (np.flatnonzero(braking), True)):
-        levels = fracs.size if is_brake else 1
-        rows_per_chunk = max(1, chunk_points // max(per_row * levels, 1))
-        for start in range(0, idx.size, rows_per_chunk):
-            ks = idx[start:start + rows_per_chunk]
-            if is_brake:
-                kk = np.repeat(ks, levels)
-                out = evaluate_mode_lean(mode, powertrain, w_out[kk], t_dem[kk], grid, brake_frac=np.tile(fracs, ks.size))
-            else:
-                out = evaluate_mode_lean(mode, powertrain, w_out[ks], t_dem[ks], grid)
-            pts, fuel, power, speeds, n_t = out
-            _reduce_points(summary, ks, pts, fuel, power, speeds, n_t, per_row * levels, dt, capacity_j, mus)
+    for ks, rows, brake_frac in mode_chunk_rows(mode, t_dem < 0.0, grid, chunk_points):
+        pts, fuel, power, speeds, n_t = evaluate_mode_lean(mode, powertrain, w_out[rows], t_dem[rows], grid,
+                                                           brake_frac=brake_frac)
+        _reduce_points(summary, ks, pts, fuel, power, speeds, n_t, per_row * (rows.size // ks.size), dt,
+                       capacity_j, mus)
     ratio = mode_reference_speeds(mode, np.ones(1))[0]
     return ModeSummary(*summary, reference_ratio=ratio)
 
