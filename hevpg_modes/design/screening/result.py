@@ -24,7 +24,7 @@ if TYPE_CHECKING:  # the types only
     from hevpg_modes.design.screening.space import DesignRecord, DesignSpace, ScreenSpec, SpacePart
     from hevpg_modes.gears.topology import Topology
 
-__all__ = ["ScreenResult", "build_rows", "mark_certificates", "ResultStore", "STATUS_ORDER", "transition_tag"]
+__all__ = ["ScreenResult", "build_rows", "mark_ranks", "mark_certificates", "ResultStore", "STATUS_ORDER", "transition_tag"]
 
 #: Format of the saved design space and its chunks: raised when the pickled classes change (a saved space of
 #: another format is built again rather than read wrongly).
@@ -104,6 +104,21 @@ def build_rows(space: DesignSpace, bounds: ClassBounds, weighted_lb: np.ndarray,
     rows = [_class_row(space, i, bounds, weighted_lb, results, names, dts, table, class_modes)
             for i in range(len(space.classes))]
     rows.sort(key=rank_key)
+    mark_ranks(rows)
+    return rows
+
+
+def mark_ranks(rows: list[dict]) -> None:
+    """Number rows already in the ranking's order (``rank`` from 1) and set each one's ``tie_with_previous`` (in place).
+
+    A row ties with the one above when both are evaluated ``ok`` rows and it
+    lies within the larger of their DPs' certified gaps (``gap_pct``, None: 0).
+
+    Parameters
+    ----------
+    rows : list of dict
+        Ranked rows (``evaluated``, ``status``, ``gap_pct`` and :data:`OBJECTIVE_COLUMN`).
+    """
     prev = None
     for rank, row in enumerate(rows, 1):
         row["rank"] = rank
@@ -113,7 +128,6 @@ def build_rows(space: DesignSpace, bounds: ClassBounds, weighted_lb: np.ndarray,
             tie = row[OBJECTIVE_COLUMN] <= prev[OBJECTIVE_COLUMN] * (1 + gap / 100.0)
         row["tie_with_previous"] = bool(tie)
         prev = row
-    return rows
 
 
 def mark_certificates(rows: list[dict], top: int, top_per_group: int) -> None:

@@ -39,6 +39,7 @@ from hevpg_modes.base.json_text import dumps_strict
 from hevpg_modes.base.run_control import atomic_write, write_text_atomic
 from hevpg_modes.design.objective import OBJECTIVE_COLUMN, STATUS_ORDER
 from hevpg_modes.design.screening.references import best_design_has
+from hevpg_modes.design.screening.result import mark_certificates, mark_ranks
 from hevpg_modes.errors import InputFileError
 from hevpg_modes.gears.topology import load_topology
 from hevpg_modes.io.outputs.report import MAX_ROWS_EMBEDDED, write_report
@@ -220,33 +221,20 @@ class _Collector:
 
 
 def _rank_columns(frame: pd.DataFrame, top: int, top_per_group: int) -> None:
-    """``rank``, ``tie_with_previous``, ``clutch_rank`` and ``certificate`` of the merged ranking (in place)."""
-    frame["rank"] = np.arange(1, len(frame) + 1)
-    ties: list[bool] = []
-    clutch_rank: list[int | None] = []
-    cert: list[str | None] = []
-    prev: dict | None = None
-    n_ok = 0
-    per_count: dict[int, int] = {}
-    for r in frame.to_dict("records"):
-        tie = False
-        if prev is not None and r["evaluated"] and prev["evaluated"] and r["status"] == prev["status"] == "ok":
-            gap = max(np.nan_to_num(r["gap_pct"]), np.nan_to_num(prev["gap_pct"]))
-            tie = bool(r[OBJECTIVE_COLUMN] <= prev[OBJECTIVE_COLUMN] * (1 + gap / 100.0))
-        ties.append(tie)
-        prev = r
-        c_rank, c = None, None
-        if r["status"] == "ok":
-            n_ok += 1
-            g = int(r["n_clutches"])
-            per_count[g] = c_rank = per_count.get(g, 0) + 1
-            if r["evaluated"]:
-                c = "top" if n_ok <= top else ("clutches" if c_rank <= top_per_group else None)
-        clutch_rank.append(c_rank)
-        cert.append(c)
-    frame["tie_with_previous"] = ties
-    frame["clutch_rank"] = pd.array(clutch_rank, dtype="Int64")
-    frame["certificate"] = cert
+    """``rank``, ``tie_with_previous``, ``clutch_rank`` and ``certificate`` of the merged ranking (in place).
+
+    The rules of a whole screening (:func:`~hevpg_modes.design.screening.result.mark_ranks` and
+    :func:`~hevpg_modes.design.screening.result.mark_certificates`) on the rows as ranked.
+    """
+    rows = frame[["evaluated", "status", "gap_pct", OBJECTIVE_COLUMN, "n_clutches"]].to_dict("records")
+    for row in rows:  # the CSV's empty cells are NaN; the rules read None
+        row["gap_pct"] = None if pd.isna(row["gap_pct"]) else row["gap_pct"]
+    mark_ranks(rows)
+    mark_certificates(rows, top, top_per_group)
+    frame["rank"] = [r["rank"] for r in rows]
+    frame["tie_with_previous"] = [r["tie_with_previous"] for r in rows]
+    frame["clutch_rank"] = pd.array([r["clutch_rank"] for r in rows], dtype="Int64")
+    frame["certificate"] = [r["certificate"] for r in rows]
 
 
 def _rows_as_dicts(frame: pd.DataFrame) -> list[dict]:
