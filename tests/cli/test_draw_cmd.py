@@ -8,7 +8,6 @@ import pytest
 
 from hevpg_modes.cli import main
 from hevpg_modes.cli.draw_cmd import MAX_DIAGRAMS, write_diagrams
-from hevpg_modes.cycles.drive_cycle import DriveCycle, load_cycle
 from hevpg_modes.gears.topology import load_topology
 
 
@@ -16,14 +15,6 @@ def run(capsys, *argv):
     code = main(list(argv))
     out, err = capsys.readouterr()
     return code, out, err
-
-
-@pytest.fixture(scope="module")
-def short_csv(tmp_path_factory):
-    us06 = load_cycle("us06")
-    path = tmp_path_factory.mktemp("cycle") / "us06_20.csv"
-    DriveCycle("us06_20", us06.time_s[:21], us06.speed_m_s[:21]).to_frame().to_csv(path, index=False)
-    return path
 
 
 def test_the_files_are_written_and_listed_in_a_table(tmp_path, capsys):

@@ -6,17 +6,8 @@ import pandas as pd
 import pytest
 
 from hevpg_modes.cli import main
-from hevpg_modes.cycles.drive_cycle import DriveCycle, load_cycle
 
 SCREEN = ["screen", "--pgs", "1", "--mg2-on-output", "--top", "3", "--no-progress", "--mode-cache", "off"]
-
-
-@pytest.fixture(scope="module")
-def short_csv(tmp_path_factory):
-    us06 = load_cycle("us06")
-    path = tmp_path_factory.mktemp("cycle") / "us06_20.csv"
-    DriveCycle("us06_20", us06.time_s[:21], us06.speed_m_s[:21]).to_frame().to_csv(path, index=False)
-    return path
 
 
 @pytest.mark.parametrize("part, match", [

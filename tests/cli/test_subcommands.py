@@ -29,7 +29,7 @@ from hevpg_modes.cli import (
     simulate_cmd,
 )
 from hevpg_modes.cli.common import merge_topology_argument
-from hevpg_modes.cycles.drive_cycle import DriveCycle, list_cycles, load_cycle
+from hevpg_modes.cycles.drive_cycle import list_cycles, load_cycle
 from hevpg_modes.errors import InputFileError, OptionError
 
 MODULES = {"compare": compare_cmd, "cycles": cycles_cmd, "dp": dp_cmd, "draw": draw_cmd, "enumerate": enumerate_cmd, "maps": maps_cmd,
@@ -48,14 +48,6 @@ def _parse(name, argv):
     args = parser.parse_args([name.replace("_", "-"), *argv])  # merge_parts_cmd: hevpg merge-parts
     merge_topology_argument(args)  # as main() does: the topology by position or by --topology
     return args
-
-
-@pytest.fixture(scope="module")
-def short_csv(tmp_path_factory):
-    us06 = load_cycle("us06")
-    path = tmp_path_factory.mktemp("cycle") / "us06_20.csv"
-    DriveCycle("us06_20", us06.time_s[:21], us06.speed_m_s[:21]).to_frame().to_csv(path, index=False)
-    return path
 
 
 def test_every_command_module_is_listed_once():

@@ -37,7 +37,7 @@ from hevpg_modes.gears.topology import Topology, load_topology
 from hevpg_modes.layouts.identity import layout_of_topology
 from hevpg_modes.layouts.layout import canonical_layout
 
-__all__ = ["rank_text", "reference_runs", "best_design_has", "preset_names_for", "preset_tasks", "absence_note", "locate_presets", "fewer_gear_reference", "add_savings"]
+__all__ = ["rank_text", "reference_runs", "best_design_has", "preset_names_for", "preset_tasks", "absence_note", "locate_presets", "place", "fewer_gear_reference", "add_savings"]
 
 
 def preset_names_for(n_pgs: int) -> list[str]:
@@ -141,7 +141,7 @@ def locate_presets(presets: list, rows: list, class_relations: list, spec: Scree
         cls = where.get(frozenset(relation_key(m) for m in modes_for(topo)))
         row = row_of.get(cls) if cls is not None else None
         value = r[OBJECTIVE_COLUMN]
-        rank, rank_upper, undetermined = _place(row, value, r["status"], rows)
+        rank, rank_upper, undetermined = place(row, value, r["status"], rows)
         certified = row is not None and value is not None and undetermined == 0
         out.append({"rank_certified": bool(certified), "name": name, "status": r["status"], "total_fuel_g": r["weighted_g"],
                     OBJECTIVE_COLUMN: value, "fuel_g_by_cycle": dict(r["fuel_g_by_cycle"]), "shortfall_s": float(r["shortfall_s"]),
@@ -153,19 +153,40 @@ def locate_presets(presets: list, rows: list, class_relations: list, spec: Scree
     return out
 
 
-def _place(row: dict | None, value: float | None, status: str, rows: list) -> tuple:
+def place(row: dict | None, value: float | None, status: str, rows: Sequence[dict],
+          undetermined: int | None = None) -> tuple:
     """``(rank, rank_upper, undetermined)`` of a placed topology whose class's row is ``row``.
 
-    ``undetermined``: the ok classes not evaluated whose bound is below ``value``.  A topology that
-    follows the cycle is ranked by its own total (its row's rank when it is its class's design), and
-    ``rank_upper = rank + undetermined``; one that does not keeps its class's rank and no upper limit.
+    ``undetermined``: the ok classes not evaluated whose bound is below ``value``
+    (counted among ``rows`` unless given: a merge of parts counts them over
+    every part).  A topology that follows the cycle is ranked by its own
+    total (its row's rank when it is its class's design), and
+    ``rank_upper = rank + undetermined``; one that does not keeps its class's
+    rank and no upper limit.
+
+    Parameters
+    ----------
+    row : dict or None
+        The ranked row of the topology's class (None: not in the space).
+    value : float or None [g]
+        The topology's own objective.
+    status : str
+        The topology's own DP status.
+    rows : sequence of dict
+        The ranked rows (``status``, ``evaluated``, ``lower_bound_g``, ``rank`` and the objective).
+    undetermined : int, optional
+
+    Returns
+    -------
+    tuple
     """
     if row is None:
         return None, None, None
     if value is None:
         return int(row["rank"]), None, None
-    undetermined = sum(1 for o in rows if o["status"] == "ok" and not o["evaluated"]
-                       and o["lower_bound_g"] is not None and o["lower_bound_g"] < value)
+    if undetermined is None:
+        undetermined = sum(1 for o in rows if o["status"] == "ok" and not o["evaluated"]
+                           and o["lower_bound_g"] is not None and o["lower_bound_g"] < value)
     if status != "ok":
         # Not a design that follows the cycle: its class's place among the rows, as ranked
         return int(row["rank"]), None, undetermined

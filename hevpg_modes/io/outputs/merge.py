@@ -38,7 +38,7 @@ from hevpg_modes.base.data_files import MAX_TABLE_BYTES, parse_json_text, read_t
 from hevpg_modes.base.json_text import dumps_strict
 from hevpg_modes.base.run_control import atomic_write, write_text_atomic
 from hevpg_modes.design.objective import OBJECTIVE_COLUMN, STATUS_ORDER
-from hevpg_modes.design.screening.references import best_design_has
+from hevpg_modes.design.screening.references import best_design_has, place
 from hevpg_modes.design.screening.result import mark_certificates, mark_ranks
 from hevpg_modes.errors import InputFileError
 from hevpg_modes.gears.topology import load_topology
@@ -247,30 +247,32 @@ def _rows_as_dicts(frame: pd.DataFrame) -> list[dict]:
     return out
 
 
-def _placed(entries: Sequence[tuple[int, dict]], frame: pd.DataFrame, low: pd.DataFrame, complete: bool) -> list[dict]:
-    """The presets (or ``--rank`` topologies) of the parts, placed in the merged ranking (one entry per name)."""
+def _placed(entries: Sequence[tuple[int, dict]], rows: list[dict], low: pd.DataFrame, complete: bool) -> list[dict]:
+    """The presets (or ``--rank`` topologies) of the parts, placed in the merged ranking (one entry per name).
+
+    By the rule of a whole screening (:func:`~hevpg_modes.design.screening.references.place`), with the
+    undetermined classes counted over every part (``low``).
+    """
     by_name: dict[str, dict] = {}
     for _, e in entries:
         have = by_name.get(e["name"])
         if have is None or (e.get("in_space") and not have.get("in_space")):
             by_name[e["name"]] = dict(e)
-    ok = frame[(frame["status"] == "ok") & frame["evaluated"]]
+    row_of: dict[str, dict] = {}
+    for r in rows:  # a class's row under its design and every member (a part may name it by another member)
+        for name in [r["design"], *str(r["members"]).split("; ")]:
+            row_of.setdefault(name, r)
     out = []
     for e in by_name.values():
         value = e.get(OBJECTIVE_COLUMN)
-        if not e.get("in_space") or value is None:
-            e.update(rank=None, rank_upper=None, undetermined_classes=None, rank_certified=False)
-            if not e.get("in_space"):
-                e.setdefault("note", "its class is in none of the parts merged")
-            out.append(e)
-            continue
-        rank = 1 + int((ok[OBJECTIVE_COLUMN] < value).sum())
-        if e.get("status") != "ok":
-            mine = frame[frame["design"] == e.get("design")]
-            rank = int(mine["rank"].iloc[0]) if len(mine) else rank
-        undetermined = int((low["lower_bound_g"] < value).sum())
-        e.update(rank=rank, rank_upper=rank + undetermined, undetermined_classes=undetermined,
-                 rank_certified=bool(complete and undetermined == 0))
+        row = row_of.get(str(e.get("design"))) if e.get("in_space") else None
+        undetermined = int((low["lower_bound_g"] < value).sum()) if value is not None else None
+        rank, rank_upper, undetermined = place(row, value, e["status"], rows, undetermined)
+        e.update(rank=rank, rank_upper=rank_upper, undetermined_classes=undetermined,
+                 rank_certified=bool(complete and row is not None and value is not None and undetermined == 0))
+        if row is None:
+            e["in_space"] = False
+            e.setdefault("note", "its class is in none of the parts merged")
         out.append(e)
     return out
 
@@ -346,8 +348,8 @@ def merge_parts(folder: str | os.PathLike[str], keep: int = KEEP_ROWS,
     complete = not missing
     rows = _top_rows(frame, summaries, top)
     dicts = _rows_as_dicts(frame)
-    presets = _placed(placed, frame, low, complete)
-    ranked_out = [dict(e, **best_design_has(dicts, e)) for e in _placed(ranked, frame, low, complete)]
+    presets = _placed(placed, dicts, low, complete)
+    ranked_out = [dict(e, **best_design_has(dicts, e)) for e in _placed(ranked, dicts, low, complete)]
     best_per = [{"n_clutches": int(r["n_clutches"]), "clutch_rank": int(r["clutch_rank"]), "rank": int(r["rank"]),
                  "design": r["design"], "total_fuel_g": r["total_fuel_g"], OBJECTIVE_COLUMN: r[OBJECTIVE_COLUMN]}
                 for r in dicts if r.get("certificate") in ("top", "clutches") and r["clutch_rank"] <= top_per_group]
