@@ -169,3 +169,34 @@ def test_new_summaries_equal_the_reference_computation(powertrain):
             with np.errstate(invalid="ignore"):  # inf - inf where both are inf (equal: the first test holds)
                 close = np.abs(a - b) <= 1e-9 * np.abs(b)
             assert np.all((a == b) | ((a <= b) & close)), (mode.name, name)
+
+
+def test_distinct_demands_by_bits_in_step_order():
+    """Steps of bit-identical demand share one evaluation; 0.0 and -0.0 do not (their arithmetic may differ)."""
+    from hevpg_modes.design.screening.modes_cache import _distinct_demands
+
+    speed = np.array([5.0, 0.0, 5.0, 0.0, -0.0, 7.0])
+    torque = np.array([10.0, 0.0, 10.0, 0.0, 0.0, 10.0])
+    first, inverse = _distinct_demands(speed, torque)
+    np.testing.assert_array_equal(first, [0, 1, 4, 5])  # first occurrences, in step order
+    np.testing.assert_array_equal(inverse, [0, 1, 0, 1, 2, 3])
+    np.testing.assert_array_equal(speed[first][inverse], speed)
+
+
+def test_repeated_steps_summarised_once_give_each_step_its_own_values(powertrain):
+    """A cycle whose steps repeat: the summary of every step equals that of the same step in a cycle without repeats."""
+    us06 = load_cycle("us06")
+    pt, grid, mus, (demand,) = summary_inputs([us06], "default", "sustain", powertrain)
+    mode = modes_for("2PG-1")[0]
+    cap = pt.battery.capacity_j
+    steps = np.r_[np.arange(100, 130), np.arange(100, 130)[::-1]]  # every demand twice
+    from dataclasses import replace as dc_replace
+
+    twice = dc_replace(demand, output_speed_rad_s=demand.output_speed_rad_s[steps],
+                       output_torque_demand_nm=demand.output_torque_demand_nm[steps])
+    got = mode_summary(mode, pt, twice, grid, cap, mus)
+    ref = reference_mode_summary(mode, pt, twice, grid, cap, mus)
+    np.testing.assert_array_equal(got.feasible, ref.feasible)
+    np.testing.assert_array_equal(got.lagrangian, ref.lagrangian)
+    np.testing.assert_array_equal(got.max_charge, ref.max_charge)
+    np.testing.assert_array_equal(got.lagrangian[:, :30], got.lagrangian[:, 30:][:, ::-1])

@@ -285,8 +285,11 @@ def mode_summary(mode: OperatingMode, powertrain: Powertrain, demand: StepDemand
     -------
     ModeSummary
     """
-    w_out = demand.output_speed_rad_s
-    t_dem = demand.output_torque_demand_nm
+    # A step's summary depends on its demand alone: steps of bit-identical demand (standstill above
+    # all: 7 % of US06, 18 % of UDDS) are evaluated once, with the very same arithmetic.
+    first, inverse = _distinct_demands(demand.output_speed_rad_s, demand.output_torque_demand_nm)
+    w_out = demand.output_speed_rad_s[first]
+    t_dem = demand.output_torque_demand_nm[first]
     dt = float(demand.dt_s)
     n = w_out.size
     summary = (np.zeros(n, dtype=bool), np.full((len(mus), n), np.inf), np.full(n, -np.inf), np.zeros((3, n)))
@@ -296,8 +299,24 @@ def mode_summary(mode: OperatingMode, powertrain: Powertrain, demand: StepDemand
                                                            brake_frac=brake_frac)
         _reduce_points(summary, ks, pts, fuel, power, speeds, n_t, per_row * (rows.size // ks.size), dt,
                        capacity_j, mus)
+    feasible, lagrangian, max_charge, min_speed = summary
     ratio = mode_reference_speeds(mode, np.ones(1))[0]
-    return ModeSummary(*summary, reference_ratio=ratio)
+    return ModeSummary(feasible[inverse], lagrangian[:, inverse], max_charge[inverse], min_speed[:, inverse],
+                       reference_ratio=ratio)
+
+
+def _distinct_demands(speed_rad_s: np.ndarray, torque_nm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The first step of each distinct (speed, torque) demand, in step order, and each step's distinct demand.
+
+    Distinct by bits, not by value (0.0 and -0.0 stay apart), so a step and
+    its representative see the same arithmetic.
+    """
+    bits = np.stack([np.asarray(speed_rad_s, dtype=float), np.asarray(torque_nm, dtype=float)], axis=1).view(np.int64)
+    _, first, inverse = np.unique(bits, axis=0, return_index=True, return_inverse=True)
+    order = np.argsort(first)
+    rank = np.empty_like(order)
+    rank[order] = np.arange(order.size)
+    return first[order], rank[inverse.reshape(-1)]
 
 
 def _reference_reduce_rows(summary, ks, res, dt, capacity_j, mus) -> None:
