@@ -60,3 +60,27 @@ def test_the_header_check_sees_a_comment_line(tmp_path, text):
     frame = pd.read_csv(path)
     first_line = text.split("\n", 1)[0]
     assert first_line.startswith("#") or ",".join(map(str, frame.columns)) != first_line.strip()
+
+
+def test_a_large_screen_csv_reads_without_a_mixed_types_warning(tmp_path):
+    """screen.csv's certificate column is a word on every row: a few certified rows among many do not make
+    pandas guess two types for it (which an empty cell on the other rows would, chunk by chunk)."""
+    import warnings
+
+    from hevpg_modes.design.screening.result import NO_CERTIFICATE, csv_certificates
+
+    n = 300_000
+    values = [None] * n
+    values[:5] = ["top"] * 5
+    values[7] = "clutches"
+    path = tmp_path / "screen.csv"
+    pd.DataFrame({"rank": range(1, n + 1), "certificate": csv_certificates(values)}).to_csv(path, index=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        frame = pd.read_csv(path)
+    assert list(frame["certificate"][:8]) == ["top"] * 5 + [NO_CERTIFICATE, NO_CERTIFICATE, "clutches"]
+    assert (frame["certificate"][8:] == NO_CERTIFICATE).all()
+    # the empty cells this replaces do make pandas warn (the test above would fail with them)
+    pd.DataFrame({"rank": range(1, n + 1), "certificate": values}).to_csv(path, index=False)
+    with pytest.warns(pd.errors.DtypeWarning):
+        pd.read_csv(path)

@@ -24,7 +24,26 @@ if TYPE_CHECKING:  # the types only
     from hevpg_modes.design.screening.space import DesignRecord, DesignSpace, ScreenSpec, SpacePart
     from hevpg_modes.gears.topology import Topology
 
-__all__ = ["ScreenResult", "build_rows", "mark_ranks", "mark_certificates", "ResultStore", "STATUS_ORDER", "transition_tag"]
+__all__ = ["ScreenResult", "build_rows", "mark_ranks", "mark_certificates", "ResultStore", "STATUS_ORDER", "transition_tag",
+           "NO_CERTIFICATE", "csv_certificates"]
+
+#: ``certificate`` of an uncertified row in ``screen.csv`` (None in the JSON).  A word, not an empty
+#: cell: a column empty in all but a few of many rows makes ``pandas.read_csv`` warn of mixed types.
+NO_CERTIFICATE = "none"
+
+
+def csv_certificates(values) -> list[str]:
+    """The ``certificate`` column as ``screen.csv`` writes it (None -> :data:`NO_CERTIFICATE`).
+
+    Parameters
+    ----------
+    values : iterable of str or None
+
+    Returns
+    -------
+    list of str
+    """
+    return [NO_CERTIFICATE if v is None or (isinstance(v, float) and np.isnan(v)) else str(v) for v in values]
 
 #: Format of the saved design space and its chunks: raised when the pickled classes change (a saved space of
 #: another format is built again rather than read wrongly).
@@ -242,7 +261,9 @@ class ScreenResult:
         return sorted(out, key=lambda e: (e["n_clutches"], e["clutch_rank"]))
 
     def to_frame(self) -> pd.DataFrame:
-        """One row per design class (members joined by ``"; "``), ranked.
+        """One row per design class (members joined by ``"; "``), ranked, as ``screen.csv`` holds it.
+
+        ``certificate`` is :data:`NO_CERTIFICATE` where the JSON row's is None.
 
         Returns
         -------
@@ -257,7 +278,10 @@ class ScreenResult:
             for nm in self.cycles:
                 rec[f"fuel_g_{nm}"] = row["fuel_g_by_cycle"].get(nm)
             recs.append(rec)
-        return pd.DataFrame(recs)
+        frame = pd.DataFrame(recs)
+        if "certificate" in frame:
+            frame["certificate"] = csv_certificates(frame["certificate"])
+        return frame
 
     def top(self, k: int | None = None) -> list[dict]:
         """The first ``k`` ranked rows (default :attr:`top_k`).

@@ -73,6 +73,6 @@ ROW_FIELDS: dict[str, str] = {
     "saving_vs_fewer_pct": "fuel saving against the best design with one gear fewer [%]",
     "clutch_rank": "position among the ok rows with the same number of clutches, from 1",
     "certificate": "top (in the certified top k), clutches (among the certified best of its clutch count, "
-                   "--top-per-group) or None (not certified)",
+                   "--top-per-group) or None (not certified; \"none\" in screen.csv)",
     "_index": "index of the class in the design space (internal)",
 }

@@ -39,7 +39,7 @@ from hevpg_modes.base.json_text import dumps_strict
 from hevpg_modes.base.run_control import atomic_write, write_text_atomic
 from hevpg_modes.design.objective import OBJECTIVE_COLUMN, STATUS_ORDER
 from hevpg_modes.design.screening.references import best_design_has, place
-from hevpg_modes.design.screening.result import mark_certificates, mark_ranks
+from hevpg_modes.design.screening.result import csv_certificates, mark_certificates, mark_ranks
 from hevpg_modes.errors import InputFileError
 from hevpg_modes.gears.topology import load_topology
 from hevpg_modes.io.outputs.report import MAX_ROWS_EMBEDDED, write_report
@@ -390,7 +390,7 @@ def write_merged(merged: MergedScreen, plots: bool = True) -> list[Path]:
     folder = merged.folder
     path = folder / "screen.csv"
     with atomic_write(path, newline="") as fh:
-        merged.frame.to_csv(fh, index=False)
+        merged.frame.assign(certificate=csv_certificates(merged.frame["certificate"])).to_csv(fh, index=False)
     written = [path, write_text_atomic(folder / "screen.json",
                                        dumps_strict(stamped("screen", merged.summary), indent=1))]
     if plots:
