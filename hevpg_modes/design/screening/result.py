@@ -5,7 +5,7 @@ from __future__ import annotations
 import hashlib
 import json
 import pickle
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -32,12 +32,12 @@ __all__ = ["ScreenResult", "build_rows", "mark_ranks", "mark_certificates", "Res
 NO_CERTIFICATE = "none"
 
 
-def csv_certificates(values) -> list[str]:
+def csv_certificates(values: Iterable[object]) -> list[str]:
     """The ``certificate`` column as ``screen.csv`` writes it (None -> :data:`NO_CERTIFICATE`).
 
     Parameters
     ----------
-    values : iterable of str or None
+    values : iterable of str, None or NaN
 
     Returns
     -------
