@@ -188,3 +188,34 @@ def test_a_space_whose_mode_summaries_exceed_the_memory_limit_is_refused_before_
         check_screen_modes_size(96, 62, steps, "the space")  # room for exactly the 62: no error
         with pytest.raises(RequestTooLargeError):
             check_screen_modes_size(96, 63, steps, "the space")
+
+
+def _checkpoint_summaries(out_dir):
+    """The summaries the resume folder's modes.pkl holds (None where it leaves them to the mode cache)."""
+    import pickle
+
+    [path] = list(out_dir.glob(".screen-*/modes.pkl"))
+    per_key = pickle.loads(path.read_bytes())
+    return [s for rows in per_key.values() for _rk, _on, _mt, s in rows]
+
+
+def test_with_the_mode_cache_the_checkpoint_keeps_no_second_copy_of_the_summaries(tmp_path, short_cycle,
+                                                                                 monkeypatch):
+    """The resume folder leaves the summaries to the cache (a 3-PG part's are 4.6 GB); a resume reads them there,
+    and a resume after the cache was cleared computes them again and gives the same rows."""
+    cache = tmp_path / "cache"
+    first = screen(SPEC, [short_cycle], top=3, presets=False, out_dir=tmp_path / "run", mode_cache=cache)
+    assert all(s is None for s in _checkpoint_summaries(tmp_path / "run"))
+    summarised = []
+    real = branch.summarise_and_store
+    monkeypatch.setattr(branch, "summarise_and_store", lambda *a: summarised.append(1) or real(*a))
+    again = screen(SPEC, [short_cycle], top=3, presets=False, out_dir=tmp_path / "run", mode_cache=cache)
+    assert again.rows == first.rows and not summarised  # read from the cache, none computed
+    import shutil
+
+    shutil.rmtree(cache)
+    cleared = screen(SPEC, [short_cycle], top=3, presets=False, out_dir=tmp_path / "run", mode_cache=cache)
+    assert cleared.rows == first.rows and summarised  # computed again: the checkpoint alone lacks them
+    # without the cache the checkpoint is the only copy, so it keeps them
+    screen(SPEC, [short_cycle], top=3, presets=False, out_dir=tmp_path / "off", mode_cache="off")
+    assert all(s is not None for s in _checkpoint_summaries(tmp_path / "off"))

@@ -230,7 +230,7 @@ def _summaries(space, cycles, grid, soc_final, powertrain, runner, store, n_work
     e = space.spec.enumeration
     inertias = component_inertias(e.final_drive)
     keys = space.distinct_keys()
-    per_key = store.load_modes() if store is not None else None
+    per_key = _stored_summaries(store.load_modes(), mode_store) if store is not None else None
     if per_key is not None and set(per_key) == set(keys):
         for rows in per_key.values():
             for rk, _on, _mt, s in rows:
@@ -260,8 +260,28 @@ def _summaries(space, cycles, grid, soc_final, powertrain, runner, store, n_work
     per_key = {k: [(rk, on, mt, shared[rk]) for rk, on, mt in rows]
                for ch, (per, _) in zip(chunks, rel) for k, rows in zip(ch, per)}
     if store is not None:
-        store.save_modes(per_key)
+        # With the mode cache on, the summaries are in it already: the checkpoint keeps the keys'
+        # modes only (a 3-PG part's summaries are 4.6 GB, and every part would hold its own copy).
+        store.save_modes(per_key if mode_store is None else
+                         {k: [(rk, on, mt, None) for rk, on, mt, _ in rows] for k, rows in per_key.items()})
     return per_key
+
+
+def _stored_summaries(per_key: dict | None, mode_store) -> dict | None:
+    """A checkpoint's key -> modes with every summary in place: those it left to the mode cache read from it.
+
+    None when there is no checkpoint, or it needs the cache and the cache (off, cleared) lacks a
+    summary: the phase is then computed again.
+    """
+    if per_key is None:
+        return None
+    missing = {rk for rows in per_key.values() for rk, _on, _mt, s in rows if s is None}
+    if not missing:
+        return per_key
+    cached = mode_store.load(missing) if mode_store is not None else {}
+    if len(cached) < len(missing):
+        return None
+    return {k: [(rk, on, mt, cached[rk] if s is None else s) for rk, on, mt, s in rows] for k, rows in per_key.items()}
 
 
 @dataclass
