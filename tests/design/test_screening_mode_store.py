@@ -1,6 +1,8 @@
 """The persistent per-mode cache (design.screening.mode_store): keys, reuse, damaged files, clearing."""
 
 import warnings
+from dataclasses import replace as dc_replace
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -19,6 +21,7 @@ from hevpg_modes.design.screening.mode_store import (
     resolve_mode_cache,
 )
 from hevpg_modes.design.screening.modes_cache import (
+    distinct_demands,
     mode_summary,
     reference_mode_summary,
     relation_key,
@@ -173,11 +176,9 @@ def test_new_summaries_equal_the_reference_computation(powertrain):
 
 def test_distinct_demands_by_bits_in_step_order():
     """Steps of bit-identical demand share one evaluation; 0.0 and -0.0 do not (their arithmetic may differ)."""
-    from hevpg_modes.design.screening.modes_cache import _distinct_demands
-
     speed = np.array([5.0, 0.0, 5.0, 0.0, -0.0, 7.0])
     torque = np.array([10.0, 0.0, 10.0, 0.0, 0.0, 10.0])
-    first, inverse = _distinct_demands(speed, torque)
+    first, inverse = distinct_demands(SimpleNamespace(output_speed_rad_s=speed, output_torque_demand_nm=torque))
     np.testing.assert_array_equal(first, [0, 1, 4, 5])  # first occurrences, in step order
     np.testing.assert_array_equal(inverse, [0, 1, 0, 1, 2, 3])
     np.testing.assert_array_equal(speed[first][inverse], speed)
@@ -190,8 +191,6 @@ def test_repeated_steps_summarised_once_give_each_step_its_own_values(powertrain
     mode = modes_for("2PG-1")[0]
     cap = pt.battery.capacity_j
     steps = np.r_[np.arange(100, 130), np.arange(100, 130)[::-1]]  # every demand twice
-    from dataclasses import replace as dc_replace
-
     twice = dc_replace(demand, output_speed_rad_s=demand.output_speed_rad_s[steps],
                        output_torque_demand_nm=demand.output_torque_demand_nm[steps])
     got = mode_summary(mode, pt, twice, grid, cap, mus)
@@ -200,3 +199,7 @@ def test_repeated_steps_summarised_once_give_each_step_its_own_values(powertrain
     np.testing.assert_array_equal(got.lagrangian, ref.lagrangian)
     np.testing.assert_array_equal(got.max_charge, ref.max_charge)
     np.testing.assert_array_equal(got.lagrangian[:, :30], got.lagrangian[:, 30:][:, ::-1])
+    # the caller's distinct steps (summarise_modes computes them once per cycle) give the same summary
+    given = mode_summary(mode, pt, twice, grid, cap, mus, distinct=distinct_demands(twice))
+    np.testing.assert_array_equal(given.lagrangian, got.lagrangian)
+    np.testing.assert_array_equal(given.min_speed, got.min_speed)

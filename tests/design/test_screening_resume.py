@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import pickle
+import shutil
+
 import pytest
 
 import hevpg_modes.design.screening.branch as branch
@@ -192,8 +195,6 @@ def test_a_space_whose_mode_summaries_exceed_the_memory_limit_is_refused_before_
 
 def _checkpoint_summaries(out_dir):
     """The summaries the resume folder's modes.pkl holds (None where it leaves them to the mode cache)."""
-    import pickle
-
     [path] = list(out_dir.glob(".screen-*/modes.pkl"))
     per_key = pickle.loads(path.read_bytes())
     return [s for rows in per_key.values() for _rk, _on, _mt, s in rows]
@@ -211,8 +212,6 @@ def test_with_the_mode_cache_the_checkpoint_keeps_no_second_copy_of_the_summarie
     monkeypatch.setattr(branch, "summarise_and_store", lambda *a: summarised.append(1) or real(*a))
     again = screen(SPEC, [short_cycle], top=3, presets=False, out_dir=tmp_path / "run", mode_cache=cache)
     assert again.rows == first.rows and not summarised  # read from the cache, none computed
-    import shutil
-
     shutil.rmtree(cache)
     cleared = screen(SPEC, [short_cycle], top=3, presets=False, out_dir=tmp_path / "run", mode_cache=cache)
     assert cleared.rows == first.rows and summarised  # computed again: the checkpoint alone lacks them

@@ -50,7 +50,7 @@ if TYPE_CHECKING:  # the type only
 # Per key: ``(relation key, engine_on, mode_type)`` of each of its operating modes.
 _KeyRelations = list[tuple[str, bool, int | None]]
 
-__all__ = ["ModeSummary", "key_modes", "relation_key", "mode_summary", "stored_summary", "mode_cost", "key_relations", "summarise_modes",
+__all__ = ["ModeSummary", "key_modes", "relation_key", "mode_summary", "distinct_demands", "stored_summary", "mode_cost", "key_relations", "summarise_modes",
            "summarise_keys", "mu_scales", "summary_inputs", "reference_mode_summary"]
 
 #: Multipliers of the Lagrangian bound, as multiples of the equivalence rate (sustain: any >= 1 is valid).
@@ -256,7 +256,8 @@ def _reduce_points(summary, ks, pts, fuel, power, speeds, n_t, row_points, dt, c
 
 
 def mode_summary(mode: OperatingMode, powertrain: Powertrain, demand: StepDemand, grid: ControlGrid, capacity_j: float,
-                 mus: Sequence[float] | np.ndarray, chunk_points: int = 1_000_000) -> ModeSummary:
+                 mus: Sequence[float] | np.ndarray, chunk_points: int = 1_000_000,
+                 distinct: tuple[np.ndarray, np.ndarray] | None = None) -> ModeSummary:
     """Per-step feasibility, Lagrangian minima and largest SoC gain of one mode, the demand as target.
 
     The same grid points as ``generate_candidates`` (traction steps at the
@@ -280,6 +281,9 @@ def mode_summary(mode: OperatingMode, powertrain: Powertrain, demand: StepDemand
         Multipliers [g per unit SoC].
     chunk_points : int
         Grid points per call of ``evaluate_mode_lean`` (bounds memory).
+    distinct : (ndarray, ndarray), optional
+        ``distinct_demands`` of ``demand``, when the caller summarises many
+        modes on it (computed here when not given).
 
     Returns
     -------
@@ -287,7 +291,7 @@ def mode_summary(mode: OperatingMode, powertrain: Powertrain, demand: StepDemand
     """
     # A step's summary depends on its demand alone: steps of bit-identical demand (standstill above
     # all: 7 % of US06, 18 % of UDDS) are evaluated once, with the very same arithmetic.
-    first, inverse = _distinct_demands(demand.output_speed_rad_s, demand.output_torque_demand_nm)
+    first, inverse = distinct_demands(demand) if distinct is None else distinct
     w_out = demand.output_speed_rad_s[first]
     t_dem = demand.output_torque_demand_nm[first]
     dt = float(demand.dt_s)
@@ -305,13 +309,23 @@ def mode_summary(mode: OperatingMode, powertrain: Powertrain, demand: StepDemand
                        reference_ratio=ratio)
 
 
-def _distinct_demands(speed_rad_s: np.ndarray, torque_nm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The first step of each distinct (speed, torque) demand, in step order, and each step's distinct demand.
+def distinct_demands(demand: StepDemand) -> tuple[np.ndarray, np.ndarray]:
+    """The first step of each distinct (output speed, torque demand), in step order, and each step's distinct demand.
 
     Distinct by bits, not by value (0.0 and -0.0 stay apart), so a step and
     its representative see the same arithmetic.
+
+    Parameters
+    ----------
+    demand : StepDemand
+
+    Returns
+    -------
+    first, inverse : numpy.ndarray of int
+        ``first[inverse]`` is, for every step, a step of the same demand.
     """
-    bits = np.stack([np.asarray(speed_rad_s, dtype=float), np.asarray(torque_nm, dtype=float)], axis=1).view(np.int64)
+    bits = np.stack([np.asarray(demand.output_speed_rad_s, dtype=float),
+                     np.asarray(demand.output_torque_demand_nm, dtype=float)], axis=1).view(np.int64)
     _, first, inverse = np.unique(bits, axis=0, return_index=True, return_inverse=True)
     order = np.argsort(first)
     rank = np.empty_like(order)
@@ -464,7 +478,9 @@ def summarise_modes(modes: Sequence[OperatingMode], cycles: Sequence[DriveCycle]
     pt, grid, mus, demands = summary_inputs(cycles, grid_name, soc_final, powertrain)
     battery: Any = pt.battery  # energy-counting: the screening refuses any other battery (run.check_screen_options)
     cap = battery.capacity_j
-    return [[stored_summary(mode_summary(m, pt, d, grid, cap, mus)) for d in demands] for m in modes]
+    distinct = [distinct_demands(d) for d in demands]  # once per cycle, not once per mode
+    return [[stored_summary(mode_summary(m, pt, d, grid, cap, mus, distinct=u)) for d, u in zip(demands, distinct)]
+            for m in modes]
 
 
 def summarise_keys(keys: Sequence[tuple], inertias: tuple, max_dof: int, cycles: Sequence[DriveCycle],
