@@ -240,6 +240,7 @@ def stop_pool(pool: ProcessPoolExecutor | None, wait: bool = False, timeout_s: f
         pool.shutdown(wait=True, cancel_futures=True)
         return
     processes = list((getattr(pool, "_processes", None) or {}).values())
+    manager = getattr(pool, "_executor_manager_thread", None)  # shutdown() forgets it
     pool.shutdown(wait=False, cancel_futures=True)
     for proc in processes:
         with contextlib.suppress(Exception):
@@ -249,6 +250,13 @@ def stop_pool(pool: ProcessPoolExecutor | None, wait: bool = False, timeout_s: f
             proc.join(timeout_s)
             if proc.is_alive():
                 proc.kill()
+    # The pool's manager thread closes its wake-up pipe when it sees the workers gone. Python 3.11's exit
+    # hook (concurrent.futures.process._python_exit) writes to that pipe without a lock, so an exit racing
+    # the close printed "OSError: [Errno 9] Bad file descriptor" after the "interrupted" line. Waiting
+    # for the thread here closes the pipe before the exit hook runs, and the hook then does nothing.
+    if manager is not None:
+        with contextlib.suppress(Exception):
+            manager.join(timeout_s)
 
 
 def _temporary_beside(path: Path) -> Path:
