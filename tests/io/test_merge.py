@@ -122,3 +122,27 @@ def test_a_damaged_part_csv_is_one_error(runs, tmp_path):
     path.write_text("\n".join(lines) + "\n")
     with pytest.raises(InputFileError, match="class_id that is not the 16 hex digits"):
         merge_parts(folder)
+
+
+def test_a_ranked_topology_whose_class_row_was_not_kept_is_still_placed():
+    """A part holds the class, unevaluated and beyond the kept rows: ranked by its own total, with its interval.
+
+    Seen on the 3-PG two-link space: 3PG-1's class was in parts 1 and 3, but the merge said it was in none.
+    """
+    import pandas as pd
+
+    from hevpg_modes.io.outputs.merge import _placed
+
+    rows = [{"design": d, "members": d, "rank": i + 1, "evaluated": True, "status": "ok", "objective_g": v,
+             "lower_bound_g": v - 1.0} for i, (d, v) in enumerate([("a", 5.0), ("b", 8.0), ("c", 12.0)])]
+    low = pd.DataFrame({"class_id": ["x", "y", "z"], "lower_bound_g": [9.0, 9.5, 11.0]})
+    entry = {"name": "preset", "in_space": True, "design": "not-kept", "objective_g": 10.0, "status": "ok"}
+    (placed,) = _placed([(1, dict(entry))], rows, low, complete=True)
+    assert placed["in_space"] and "note" not in placed
+    # two evaluated classes below 10 g, and two unevaluated ones whose bounds are below it
+    assert (placed["rank"], placed["undetermined_classes"], placed["rank_upper"]) == (3, 2, 5)
+    assert not placed["rank_certified"]
+    (alone,) = _placed([(1, dict(entry))], rows, low.iloc[:0], complete=True)
+    assert alone["rank"] == 3 and alone["rank_certified"]
+    (outside,) = _placed([(1, dict(entry, in_space=False))], rows, low, complete=True)
+    assert outside["rank"] is None and outside["note"] == "its class is in none of the parts merged"

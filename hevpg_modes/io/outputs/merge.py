@@ -265,13 +265,21 @@ def _placed(entries: Sequence[tuple[int, dict]], rows: list[dict], low: pd.DataF
     out = []
     for e in by_name.values():
         value = e.get(OBJECTIVE_COLUMN)
-        row = row_of.get(str(e.get("design"))) if e.get("in_space") else None
+        in_space = bool(e.get("in_space"))
+        row = row_of.get(str(e.get("design"))) if in_space else None
         undetermined = int((low["lower_bound_g"] < value).sum()) if value is not None else None
+        if row is None and in_space:
+            # A part holds its class, but the class was not DP-evaluated and is not among the kept rows
+            # (the --keep best bounds): it is placed by its own total among the evaluated classes.
+            row = {"rank": None, "evaluated": False, OBJECTIVE_COLUMN: None}
+            if e["status"] != "ok" or value is None:
+                row = None
+                e["note"] = ("its class is in the space but neither evaluated nor among the kept rows, "
+                             "and it does not follow the cycle: no rank")
         rank, rank_upper, undetermined = place(row, value, e["status"], rows, undetermined)
         e.update(rank=rank, rank_upper=rank_upper, undetermined_classes=undetermined,
                  rank_certified=bool(complete and row is not None and value is not None and undetermined == 0))
-        if row is None:
-            e["in_space"] = False
+        if not in_space:
             e.setdefault("note", "its class is in none of the parts merged")
         out.append(e)
     return out
