@@ -144,5 +144,8 @@ def test_a_ranked_topology_whose_class_row_was_not_kept_is_still_placed():
     assert not placed["rank_certified"]
     (alone,) = _placed([(1, dict(entry))], rows, low.iloc[:0], complete=True)
     assert alone["rank"] == 3 and alone["rank_certified"]
+    (short,) = _placed([(1, dict(entry, status="shortfall"))], rows, low, complete=True)
+    assert short["in_space"] and short["rank"] is None and not short["rank_certified"]
+    assert "neither evaluated nor among the kept rows" in short["note"]
     (outside,) = _placed([(1, dict(entry, in_space=False))], rows, low, complete=True)
     assert outside["rank"] is None and outside["note"] == "its class is in none of the parts merged"

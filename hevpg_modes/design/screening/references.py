@@ -154,7 +154,7 @@ def locate_presets(presets: list, rows: list, class_relations: list, spec: Scree
 
 
 def place(row: dict | None, value: float | None, status: str, rows: Sequence[dict],
-          undetermined: int | None = None) -> tuple:
+          undetermined: int | None = None, in_space: bool | None = None) -> tuple:
     """``(rank, rank_upper, undetermined)`` of a placed topology whose class's row is ``row``.
 
     ``undetermined``: the ok classes not evaluated whose bound is below ``value``
@@ -162,12 +162,12 @@ def place(row: dict | None, value: float | None, status: str, rows: Sequence[dic
     every part).  A topology that follows the cycle is ranked by its own
     total (its row's rank when it is its class's design), and
     ``rank_upper = rank + undetermined``; one that does not keeps its class's
-    rank and no upper limit.
+    rank and no upper limit, so it has no rank when its class has no row.
 
     Parameters
     ----------
     row : dict or None
-        The ranked row of the topology's class (None: not in the space).
+        The ranked row of the topology's class (None: not among ``rows``).
     value : float or None [g]
         The topology's own objective.
     status : str
@@ -175,23 +175,27 @@ def place(row: dict | None, value: float | None, status: str, rows: Sequence[dic
     rows : sequence of dict
         The ranked rows (``status``, ``evaluated``, ``lower_bound_g``, ``rank`` and the objective).
     undetermined : int, optional
+    in_space : bool, optional
+        Whether the class is in the space; default ``row is not None``.  A
+        merge of parts keeps only the best-ranked unevaluated rows, so a
+        class in the space may have no row there.
 
     Returns
     -------
     tuple
     """
-    if row is None:
+    if not (row is not None if in_space is None else in_space):
         return None, None, None
     if value is None:
-        return int(row["rank"]), None, None
+        return (int(row["rank"]) if row is not None else None), None, None
     if undetermined is None:
         undetermined = sum(1 for o in rows if o["status"] == "ok" and not o["evaluated"]
                            and o["lower_bound_g"] is not None and o["lower_bound_g"] < value)
     if status != "ok":
-        # Not a design that follows the cycle: its class's place among the rows, as ranked
-        return int(row["rank"]), None, undetermined
-    own = row.get(OBJECTIVE_COLUMN)
-    if row["evaluated"] and own is not None and abs(own - value) <= 1e-9 * max(abs(value), 1.0):
+        # Not a design that follows the cycle: its class's place among the rows, as ranked (none without a row)
+        return (int(row["rank"]), None, undetermined) if row is not None else (None, None, None)
+    own = row.get(OBJECTIVE_COLUMN) if row is not None else None
+    if row is not None and row["evaluated"] and own is not None and abs(own - value) <= 1e-9 * max(abs(value), 1.0):
         rank = int(row["rank"])  # the topology is its class's design: its row's rank (ties share it)
     else:
         rank = 1 + sum(1 for o in rows if o["status"] == "ok" and o["evaluated"]

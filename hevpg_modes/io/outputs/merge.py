@@ -268,19 +268,16 @@ def _placed(entries: Sequence[tuple[int, dict]], rows: list[dict], low: pd.DataF
         in_space = bool(e.get("in_space"))
         row = row_of.get(str(e.get("design"))) if in_space else None
         undetermined = int((low["lower_bound_g"] < value).sum()) if value is not None else None
-        if row is None and in_space:
-            # A part holds its class, but the class was not DP-evaluated and is not among the kept rows
-            # (the --keep best bounds): it is placed by its own total among the evaluated classes.
-            row = {"rank": None, "evaluated": False, OBJECTIVE_COLUMN: None}
-            if e["status"] != "ok" or value is None:
-                row = None
-                e["note"] = ("its class is in the space but neither evaluated nor among the kept rows, "
-                             "and it does not follow the cycle: no rank")
-        rank, rank_upper, undetermined = place(row, value, e["status"], rows, undetermined)
+        # A part may hold its class unevaluated and beyond the kept rows (the --keep best bounds): no row,
+        # and it is placed by its own total among the evaluated classes.
+        rank, rank_upper, undetermined = place(row, value, e["status"], rows, undetermined, in_space=in_space)
         e.update(rank=rank, rank_upper=rank_upper, undetermined_classes=undetermined,
-                 rank_certified=bool(complete and row is not None and value is not None and undetermined == 0))
+                 rank_certified=bool(complete and rank is not None and value is not None and undetermined == 0))
         if not in_space:
             e.setdefault("note", "its class is in none of the parts merged")
+        elif rank is None:
+            e["note"] = ("its class is in the space but neither evaluated nor among the kept rows, "
+                         "and it does not follow the cycle: no rank")
         out.append(e)
     return out
 
