@@ -25,11 +25,11 @@ from hevpg_modes.design.performance.requirements import parse_requirements_text
 from hevpg_modes.design.screening import make_screen_spec, screen
 from hevpg_modes.design.screening.mode_store import clear_mode_cache, resolve_mode_cache
 from hevpg_modes.design.screening.references import rank_text
-from hevpg_modes.design.screening.run import SCREEN_SOC_FINAL_OPTIONS
+from hevpg_modes.design.screening.run import SCREEN_SOC_FINAL_OPTIONS, load_cycles
 from hevpg_modes.design.screening.space import space_part
 from hevpg_modes.design.sizing import size_screen, variant_grid
 from hevpg_modes.errors import DPOptionError, OptionError
-from hevpg_modes.io.outputs.merge import part_folder_name
+from hevpg_modes.io.outputs.merge import finished_part_values, part_folder_name
 from hevpg_modes.io.outputs.screening import write_screen, write_sizing
 from hevpg_modes.io.schemas import stamped
 
@@ -317,6 +317,20 @@ def run(args: argparse.Namespace) -> int:
     return _run_screen(args)
 
 
+def _prior(args: argparse.Namespace, part: dict, options, objective) -> dict[str, float]:
+    """The other finished parts' DP results (:func:`finished_part_values`), each part used or skipped said on stderr."""
+    reference = {"part": part, "dp_options": options.to_dict(), "objective": objective.to_dict(),
+                 "cycles": [c.name for c in load_cycles(args.cycle or [DEFAULT_CYCLE])]}
+    values, used, skipped = finished_part_values(Path(args.out).parent, part["index"], part["count"], reference)
+    for line in skipped:
+        log(f"prior: {line}: not used")
+    if used:
+        log(f"prior: the top rows of {len(used)} finished part(s) of this run prune this part too "
+            f"(docs/screening.md, 'Spaces in parts')")
+    part["prior_parts"] = used
+    return values
+
+
 @locks_output
 def _run_screen(args: argparse.Namespace) -> int:
     """``hevpg screen`` inside its locked ``--out``."""
@@ -345,18 +359,20 @@ def _run_screen(args: argparse.Namespace) -> int:
         raise OptionError(f"--mode-cache {args.mode_cache}: not a folder (give a folder, 'on' or 'off')")
     if args.clear_mode_cache and cache_dir is not None:
         log(f"mode cache: removed {clear_mode_cache(cache_dir)} files")
+    options, objective = dp_options_from_args(args), _objective(args)
+    prior = _prior(args, part, options, objective) if part is not None else None
     client = _client(args.scheduler) if args.scheduler else None
     # One run per --out folder (a lock), and SIGTERM/SIGINT stop the workers too: the
     # folder then keeps every evaluated class, and the same command resumes.
     try:
         with stop_on_signals():
-            res = screen(spec, args.cycle or [DEFAULT_CYCLE], dp_options_from_args(args),
-                         objective=_objective(args), top=args.top, workers=args.workers, client=client,
+            res = screen(spec, args.cycle or [DEFAULT_CYCLE], options,
+                         objective=objective, top=args.top, workers=args.workers, client=client,
                          out_dir=args.out, progress=not args.no_progress and sys.stderr.isatty(),
                          presets=not args.no_presets, compare_with=args.compare_with,
                          rank_presets=args.rank_presets, rank=args.rank or (), top_per_group=args.top_per_group,
                          rank_budget=args.rank_budget, mode_cache=args.mode_cache,
-                         log=None if args.no_progress else log)
+                         log=None if args.no_progress else log, prior=prior)
     finally:
         if client is not None:
             client.close()

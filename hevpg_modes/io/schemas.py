@@ -214,6 +214,7 @@ _SIM_SHAPE = Shape(open=True, fields=(
 _SCREEN_ROW = Shape(open=True, fields=(
     _f("rank", "int", "rank by the objective (ties share a rank)"),
     _f("design", "str", "representative design: layout | clutches"),
+    _opt("class_id", "str", "the design class (16 hex digits of its operating modes; the CSV's class_id)"),
     _f("members", "arr", "designs of the class (table: members)", items="str"),
     _f("n_pgs_effective", "int", "gears carrying torque (table: PGs)"),
     _f("idle_gears", "int", "gears carrying no torque"),

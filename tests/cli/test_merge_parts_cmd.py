@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import pandas as pd
 import pytest
 
@@ -32,7 +34,10 @@ def test_parts_then_merge_print_the_whole_ranking(short_csv, tmp_path, capsys):
     for i in (1, 2):
         assert main(SCREEN + ["--cycle", str(short_csv), "--part", f"{i}/2", "--out", str(out)]) == 0
     assert sorted(p.name for p in out.iterdir() if p.is_dir()) == ["part-1-of-2", "part-2-of-2"]
-    capsys.readouterr()
+    # Part 2 pruned against part 1's results too, and said so.
+    assert "prior: the top rows of 1 finished part(s) of this run prune this part too" in capsys.readouterr().err
+    summary = json.loads((out / "part-2-of-2" / "screen.json").read_text())
+    assert summary["part"]["prior_parts"] == [1] and all("class_id" in r for r in summary["rows"])
     assert main(["merge-parts", str(out), "--no-plots"]) == 0
     printed = capsys.readouterr()
     text = printed.out
@@ -47,6 +52,16 @@ def test_parts_then_merge_print_the_whole_ranking(short_csv, tmp_path, capsys):
     text = capsys.readouterr().out
     assert "2 parts: 1 merged, missing 2 (unfinished: 2)" in text and "--part I/2" in text
     assert "certified: not for the whole space" in text
+
+
+def test_a_part_of_another_run_is_not_used_for_pruning(short_csv, tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(SCREEN + ["--cycle", str(short_csv), "--part", "1/2", "--out", str(out)]) == 0
+    capsys.readouterr()
+    other = [a if a != "3" else "2" for a in SCREEN]  # --top 2: another run
+    assert main(other + ["--cycle", str(short_csv), "--part", "2/2", "--out", str(out)]) == 0
+    assert "prior: part 1: another run (part.top differ): not used" in capsys.readouterr().err
+    assert json.loads((out / "part-2-of-2" / "screen.json").read_text())["part"]["prior_parts"] == []
 
 
 def test_merge_parts_errors_are_one_line(tmp_path, capsys):

@@ -204,7 +204,7 @@ def test_cli_json(short_cycle, tmp_path, capsys):
                         "design_classes", "distinct_modes", "dp_runs", "runtime_s", "rows", "weights", "soc_final",
                         "presets", "fewer", "best_per_clutches"}
     assert len(out["rows"]) == 3 and out["rows"][0]["rank"] == 1
-    assert set(out["rows"][0]) == {"rank", "design", "members", "n_pgs_effective", "idle_gears", "n_clutches", "status",
+    assert set(out["rows"][0]) == {"rank", "class_id", "design", "members", "n_pgs_effective", "idle_gears", "n_clutches", "status",
                                    "total_fuel_g", "objective_g", "fuel_g_by_cycle", "shortfall_s", "missed_wheel_energy_kj", "gap_pct",
                                    "topology", "saving_vs_presets_pct", "saving_vs_fewer_pct", "mode_types",
                                    "time_per_mode_type_s", "lower_bound_g", "tie_with_previous", "certificate"}

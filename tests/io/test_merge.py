@@ -149,3 +149,78 @@ def test_a_ranked_topology_whose_class_row_was_not_kept_is_still_placed():
     assert "neither evaluated nor among the kept rows" in short["note"]
     (outside,) = _placed([(1, dict(entry, in_space=False))], rows, low, complete=True)
     assert outside["rank"] is None and outside["note"] == "its class is in none of the parts merged"
+
+
+@pytest.fixture(scope="module")
+def prior_runs(tmp_path_factory, short_cycle):
+    """The three parts run one after another, each pruning against the parts finished before it (as the CLI does)."""
+    from hevpg_modes.design.objective import Objective
+    from hevpg_modes.energy.dp.options import DPOptions
+    from hevpg_modes.io.outputs.merge import finished_part_values
+
+    root = tmp_path_factory.mktemp("prior")
+    kw = dict(top=TOP, presets=False, mode_cache="off")
+    alone, pruned, used_by = [], [], []
+    for i in (1, 2, 3):
+        part, n_layouts = space_part(SPEC, i, 3)
+        info = {"index": i, "count": 3, "layouts": len(part.layouts), "layouts_of_space": n_layouts,
+                "top": TOP, "top_per_group": 1, "space": repr(SPEC)}
+        reference = {"part": info, "dp_options": DPOptions().to_dict(), "objective": Objective().to_dict(),
+                     "cycles": [short_cycle.name]}
+        prior, used, skipped = finished_part_values(root, i, 3, reference)
+        assert skipped == []
+        res = screen(part, [short_cycle], prior=prior, **kw)
+        res.part = dict(info, prior_parts=used)
+        write_screen(res, root / part_folder_name(i, 3), plots=False)
+        pruned.append(res)
+        used_by.append(used)
+        alone.append(screen(part, [short_cycle], **kw))
+    return root, alone, pruned, used_by
+
+
+def test_parts_pruned_against_finished_parts_merge_to_the_whole_space_top(runs, prior_runs):
+    whole = runs[0]
+    root, alone, pruned, used_by = prior_runs
+    assert used_by == [[], [1], [1, 2]]
+    # Fewer DPs in all, none more in any part; the first part has no prior and runs as before.
+    dps = [r.counts["dp_runs"] for r in pruned]
+    assert dps[0] == alone[0].counts["dp_runs"]
+    assert all(p <= a.counts["dp_runs"] for p, a in zip(dps, alone)) and sum(dps) < sum(
+        a.counts["dp_runs"] for a in alone)
+    merged = merge_parts(root)
+    frame = whole.to_frame()
+    want = frame[frame["certificate"] == "top"]
+    got = merged.frame[merged.frame["certificate"] == "top"]
+    assert list(got["class_id"]) == list(want["class_id"])
+    assert got["objective_g"].tolist() == pytest.approx(want["objective_g"].tolist(), rel=1e-12)
+    write_merged(merged, plots=False)
+    assert certificate(read_screen_folder(root))["certified"] is True
+
+
+def test_a_pruned_part_certifies_only_rows_no_unevaluated_class_can_beat(prior_runs):
+    for res in prior_runs[2]:
+        frame = res.to_frame()
+        ok = frame[frame["status"] == "ok"]
+        unevaluated = ok.loc[~ok["evaluated"], "lower_bound_g"]
+        floor = unevaluated.min() if len(unevaluated) else float("inf")
+        certified = ok[ok["certificate"] == "top"]
+        assert (certified["objective_g"] <= floor).all()
+        assert certified["evaluated"].all()
+
+
+def test_a_row_above_an_unevaluated_bound_is_not_certified():
+    from hevpg_modes.design.screening.result import mark_certificates
+
+    def row(value, evaluated, lb, clutches=2):
+        return {"status": "ok", "evaluated": evaluated, "objective_g": value if evaluated else None,
+                "lower_bound_g": lb, "n_clutches": clutches}
+
+    rows = [row(10.0, True, 9.0), row(11.0, True, 10.0), row(12.0, True, 11.0), row(None, False, 11.5),
+            row(13.0, True, 12.5, clutches=3)]
+    mark_certificates(rows, top=3, top_per_group=1)
+    # The 12 g row comes after an unevaluated class whose bound (11.5 g) is below it: its rank is not exact.
+    assert [r["certificate"] for r in rows] == ["top", "top", None, None, "clutches"]
+    mark_certificates(rows, top=3, top_per_group=1, floors=(11.9, {2: 11.9}))
+    assert rows[2]["certificate"] is None
+    mark_certificates(rows, top=3, top_per_group=1, floors=(12.0, {2: 12.0}))
+    assert rows[2]["certificate"] == "top"

@@ -514,7 +514,8 @@ class _Cutoffs:
 
 def branch_and_bound(variants: Sequence[Variant], top: int, runner: Runner, n_batch: int, objective: Objective,
                      names: Sequence[str], floor: float = -np.inf, admit: Callable[[int, int], list | None] | None = None,
-                     top_per_group: int = 0, floor_budget: int | None = None) -> tuple[list[dict], list[dict]]:
+                     top_per_group: int = 0, floor_budget: int | None = None,
+                     prior_best: Sequence[float] = ()) -> tuple[list[dict], list[dict]]:
     """DPs by increasing bound over every variant while the bound can beat the k-th best total (or ``floor``).
 
     Parameters
@@ -548,6 +549,14 @@ def branch_and_bound(variants: Sequence[Variant], top: int, runner: Runner, n_ba
         is left unevaluated unless its result is on file (None: no limit).  The
         top k and the group bests are certified either way; a preset's rank is
         then an interval (:func:`~hevpg_modes.design.screening.references.locate_presets`).
+    prior_best : sequence of float
+        Objective values of DP-evaluated designs of the same space that are in
+        none of ``variants`` (finished parts of a space screened in parts):
+        they count for the overall k-th best, so the pruning starts where the
+        other parts left it.  The k-th best of the whole space is at most that
+        of any subset of its classes, so the merged top k stays certified; the
+        rows of this run that the prior values pruned past are left
+        uncertified (:func:`~hevpg_modes.design.screening.result.mark_certificates`).
 
     Returns
     -------
@@ -562,7 +571,7 @@ def branch_and_bound(variants: Sequence[Variant], top: int, runner: Runner, n_ba
     queue = [(lb, v, i, not variants[v].needs_tightening(i)) for lb, v, i in items]
     results: list[dict] = [{} for _ in variants]
     rejected: list[dict] = [{} for _ in variants]
-    best: list = []
+    best: list = [float(b) for b in prior_best]
     best_of: dict[int, list] = {}  # group -> objective values found
     next_plain = 0  # items before it are tightened or need not be
     all_groups = {int(variants[v].groups[i]) for _, v, i in items} if top_per_group else set()
@@ -617,7 +626,7 @@ def branch_and_bound(variants: Sequence[Variant], top: int, runner: Runner, n_ba
 
 
 def shortfall_fill(variants: Sequence[Variant], results: Sequence[dict], top: int, runner: Runner, objective: Objective,
-                   names: Sequence[str]) -> None:
+                   names: Sequence[str], known: int = 0) -> None:
     """When fewer than ``top`` pairs can follow: DP the ones falling short least (by unmet seconds), in place.
 
     Parameters
@@ -629,8 +638,10 @@ def shortfall_fill(variants: Sequence[Variant], results: Sequence[dict], top: in
     runner : Runner
     objective : Objective
     names : list of str
+    known : int
+        ``ok`` designs found elsewhere (``prior_best`` of :func:`branch_and_bound`): they count towards ``top``.
     """
-    n_ok = sum(1 for res in results for r in res.values() if r["status"] == "ok")
+    n_ok = known + sum(1 for res in results for r in res.values() if r["status"] == "ok")
     if n_ok >= top:
         return
     short = []

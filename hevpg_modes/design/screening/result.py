@@ -8,7 +8,7 @@ import pickle
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pandas as pd
@@ -24,7 +24,7 @@ if TYPE_CHECKING:  # the types only
     from hevpg_modes.design.screening.space import DesignRecord, DesignSpace, ScreenSpec, SpacePart
     from hevpg_modes.gears.topology import Topology
 
-__all__ = ["ScreenResult", "build_rows", "mark_ranks", "mark_certificates", "ResultStore", "STATUS_ORDER", "transition_tag",
+__all__ = ["ScreenResult", "build_rows", "mark_ranks", "mark_certificates", "pruned_floors", "ResultStore", "STATUS_ORDER", "transition_tag",
            "NO_CERTIFICATE", "csv_certificates"]
 
 #: ``certificate`` of an uncertified row in ``screen.csv`` (None in the JSON).  A word, not an empty
@@ -149,14 +149,46 @@ def mark_ranks(rows: list[dict]) -> None:
         prev = row
 
 
-def mark_certificates(rows: list[dict], top: int, top_per_group: int) -> None:
+def pruned_floors(rows: Iterable[Mapping[str, Any]]) -> tuple[float, dict[int, float]]:
+    """The lowest bound of the ``ok`` classes not DP-evaluated: overall and per clutch count.
+
+    Parameters
+    ----------
+    rows : iterable of mapping
+        Rows with ``status``, ``evaluated``, ``lower_bound_g`` and ``n_clutches``.
+
+    Returns
+    -------
+    overall : float [g]
+        inf when every ``ok`` class was evaluated.
+    by_count : dict
+        Clutch count -> the lowest bound of that count's unevaluated ``ok`` classes.
+    """
+    by_count: dict[int, float] = {}
+    for row in rows:
+        if row["status"] != "ok" or row["evaluated"]:
+            continue
+        lb = row.get("lower_bound_g")
+        lb = np.inf if lb is None or lb != lb else float(lb)  # empty: the bound was not finite
+        g = int(row["n_clutches"])
+        by_count[g] = min(by_count.get(g, np.inf), lb)
+    return min(by_count.values(), default=np.inf), by_count
+
+
+def mark_certificates(rows: list[dict], top: int, top_per_group: int,
+                      floors: tuple[float, Mapping[int, float]] | None = None) -> None:
     """Set each ranked row's ``clutch_rank`` and ``certificate`` (in place).
 
     The first ``top`` ``ok`` rows are certified (``"top"``); with
     ``top_per_group`` the first ``top_per_group`` evaluated ``ok`` rows of each
-    clutch count too (``"clutches"``): the branch and bound pruned a class of
-    that count only when its bound exceeded the count's ``top_per_group``-th
-    best as well.
+    clutch count too (``"clutches"``).  A row is certified only when it is
+    DP-evaluated and its objective is at most the lowest bound of every ``ok``
+    class left unevaluated (of its clutch count, for ``"clutches"``): no such
+    class can then be better, so its rank is exact.  The branch and bound
+    prunes a class only when its bound exceeds the k-th best, so every top
+    row of a whole screening passes; the check matters for a part whose
+    pruning used other parts' results, and for the merge, which re-checks
+    the certificates from the rows themselves.
 
     Parameters
     ----------
@@ -165,7 +197,11 @@ def mark_certificates(rows: list[dict], top: int, top_per_group: int) -> None:
     top : int
     top_per_group : int
         0: no group certificates.
+    floors : (float, dict), optional
+        :func:`pruned_floors` of every class ranked (default: of ``rows``; the
+        merge passes those of the classes it did not keep as rows).
     """
+    overall, by_count = pruned_floors(rows) if floors is None else floors
     n_ok = 0
     per_count: dict[int, int] = {}
     for row in rows:
@@ -176,11 +212,12 @@ def mark_certificates(rows: list[dict], top: int, top_per_group: int) -> None:
         g = int(row["n_clutches"])
         per_count[g] = per_count.get(g, 0) + 1
         row["clutch_rank"] = per_count[g]
-        if not row["evaluated"]:
+        if not row["evaluated"] or row[OBJECTIVE_COLUMN] is None:
             continue
-        if n_ok <= top:
+        value = float(row[OBJECTIVE_COLUMN])
+        if n_ok <= top and value <= overall:
             row["certificate"] = "top"
-        elif per_count[g] <= top_per_group:
+        elif per_count[g] <= top_per_group and value <= by_count.get(g, np.inf):
             row["certificate"] = "clutches"
 
 
@@ -369,7 +406,8 @@ class ScreenResult:
         rows = []
         for i, row in enumerate(self.top(k)):
             rows.append({
-                "rank": row["rank"], "design": row["design"], "members": list(row["members"]),
+                "rank": row["rank"], "class_id": row["class_id"], "design": row["design"],
+                "members": list(row["members"]),
                 "n_pgs_effective": int(row["n_pgs_effective"]), "idle_gears": int(row["idle_gears"]),
                 "n_clutches": int(row["n_clutches"]), "status": row["status"],
                 "total_fuel_g": row["total_fuel_g"], OBJECTIVE_COLUMN: row[OBJECTIVE_COLUMN],

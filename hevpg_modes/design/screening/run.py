@@ -22,7 +22,7 @@ import dataclasses
 import os
 import sys
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor
 from typing import TYPE_CHECKING, Any
 
@@ -194,7 +194,8 @@ def screen(spec: ScreenSpec, cycles: str | DriveCycle | Iterable[str | os.PathLi
            compare_with: str | os.PathLike[str] | None = None, rank_presets: bool = False,
            rank: Sequence[Topology | str | os.PathLike[str]] = (), top_per_group: int = 1,
            mode_cache: str | os.PathLike[str] | None = None, rank_budget: int | None = None,
-           log: Callable[[str], object] | None = None, **changes: Any) -> ScreenResult:
+           log: Callable[[str], object] | None = None, prior: Mapping[str, float] | None = None,
+           **changes: Any) -> ScreenResult:
     """Certified minimum-fuel ranking of every design of a space.
 
     Parameters
@@ -252,6 +253,14 @@ def screen(spec: ScreenSpec, cycles: str | DriveCycle | Iterable[str | os.PathLi
         The persistent mode cache: ``"on"``, a folder, or None/``"off"`` (docs/screening.md).
     rank_budget : int, optional
         At most this many DPs for the ranks beyond the certified top (None: exact ranks); see docs/screening.md.
+    prior : mapping, optional
+        Class id -> objective value [g] of classes of the same space DP-evaluated
+        by other runs with the same options (the finished parts of a space
+        screened in parts, :func:`~hevpg_modes.io.outputs.merge.finished_part_values`).
+        Those not in this run's space count for the k-th best, so fewer
+        classes are DP-evaluated; this run's rows beyond that k-th best are
+        then uncertified, and :func:`~hevpg_modes.io.outputs.merge.merge_parts`
+        certifies the whole space.
     **changes
         :class:`~hevpg_modes.energy.dp.options.DPOptions` fields by name
         (``transition_costs="off"``, ``soc_final="free"``, ``grid="coarse"``,
@@ -291,9 +300,10 @@ def screen(spec: ScreenSpec, cycles: str | DriveCycle | Iterable[str | os.PathLi
         dp_args = var.task_args[1:4]
         presets_done, rank_done, floor = _references_first(spec.n_pgs, presets and rank_presets, rank_tasks, dp_args,
                                                            runner, store, objective, names)
+        outside = _outside(var, prior, runner)
         results, _ = branch_and_bound([var], top, runner, n_batch, objective, names, floor, top_per_group=top_per_group,
-                                      floor_budget=rank_budget)
-        shortfall_fill([var], results, top, runner, objective, names)
+                                      floor_budget=rank_budget, prior_best=outside)
+        shortfall_fill([var], results, top, runner, objective, names, known=len(outside))
         if presets and not rank_presets:
             presets_done = preset_runs(spec.n_pgs, dp_args, runner, store, objective, names)
         stopped = False
@@ -305,6 +315,18 @@ def screen(spec: ScreenSpec, cycles: str | DriveCycle | Iterable[str | os.PathLi
     found, ranked = _located(var, rows, presets_done, rank_done, fewer)
     return ScreenResult(spec, names, weights, soc_final, top, rows, var.space, _counts(var, results[0], t0), found,
                         fewer, options, objective, ranked, top_per_group)
+
+
+def _outside(var: Variant, prior: Mapping[str, float] | None, runner: Runner) -> list[float]:
+    """The prior values of classes not in this run's space (a class of two parts counts once: its DP here)."""
+    if not prior:
+        return []
+    mine = {class_id(c.keys) for c in var.space.classes}
+    values = [float(v) for cid, v in prior.items() if cid not in mine and v is not None and np.isfinite(v)]
+    if values:
+        runner.note(f"prior: {len(values):,} DP results of other parts of the space count for the k-th best "
+                    f"(best {min(values):.2f} g): a class is pruned when its bound exceeds the k-th best of both")
+    return values
 
 
 def _counts(var: Variant, results: dict, t0: float) -> dict:

@@ -7,14 +7,17 @@ equally large), each part is a whole certified screening of its designs in
 ``DIR/part-I-of-N/`` (resumable like any other), and the parts can run
 one after another or at the same time on other machines.
 
-Why the merge is certified: each part certifies its own top ``k`` (every
-class of the part not DP-evaluated has a bound above the part's ``k``-th
-best).  The whole space's ``k``-th best is at most any part's ``k``-th best,
-so a class no part evaluated cannot enter the merged top ``k``: the merged
+Why the merge is certified: a part leaves a class unevaluated only when its
+bound exceeds the part's ``k``-th best, counted with the DP results of the
+parts finished before it (:func:`finished_part_values`).  Those are classes
+of the same space, so the whole space's ``k``-th best is at most that value
+and a class no part evaluated cannot enter the merged top ``k``: the merged
 top ``k`` is the best ``k`` of the union of the evaluated classes.  The same
-holds per clutch count for ``--top-per-group``.  A design class can hold
-designs of layouts in two parts; it is one row here (its members joined),
-and its DP result is the same in both parts.
+holds per clutch count for ``--top-per-group``.  The merge re-checks it from
+the rows: a row is certified only when its DP value is at most the lowest
+bound of every class no part evaluated.  A design class can hold designs of
+layouts in two parts; it is one row here (its members joined), and its DP
+result is the same in both parts.
 
 What the merged folder keeps (a whole 3-PG CSV would be gigabytes): every
 DP-evaluated class and the ``keep`` best-ranked others (the lowest bounds
@@ -45,7 +48,7 @@ from hevpg_modes.gears.topology import load_topology
 from hevpg_modes.io.outputs.report import MAX_ROWS_EMBEDDED, write_report
 from hevpg_modes.io.schemas import stamped
 
-__all__ = ["KEEP_ROWS", "part_folder_name", "MergedScreen", "merge_parts", "write_merged"]
+__all__ = ["KEEP_ROWS", "part_folder_name", "MergedScreen", "merge_parts", "write_merged", "finished_part_values"]
 
 #: Rows of the merged CSV besides the evaluated classes: as many as the report embeds.
 KEEP_ROWS = MAX_ROWS_EMBEDDED
@@ -53,6 +56,8 @@ KEEP_ROWS = MAX_ROWS_EMBEDDED
 CHUNK_ROWS = 200_000
 _PART_DIR = re.compile(r"^part-(\d+)-of-(\d+)$")
 #: Options every part must share (else they are parts of different runs).
+#: Per clutch count, the lowest bounds of unevaluated classes the merge keeps to re-check the certificates.
+_FLOOR_ROWS = 2000
 _SHARED_KEYS = ("pgs", "max_clutches", "cycles", "weights", "soc_final", "dp_options", "objective")
 _TEXT_COLUMNS = {"class_id": str, "design": str, "members": str, "mode_types": str, "status": str,
                  "certificate": str}
@@ -117,6 +122,69 @@ def _part_folders(folder: Path) -> tuple[int, dict[int, Path]]:
     if bad:
         raise InputFileError(f"{str(folder)!r}: part {bad[0]} of {count} is not a part (1 to {count})")
     return count, found
+
+
+def finished_part_values(folder: str | os.PathLike[str], index: int, count: int,
+                         reference: Mapping[str, Any]) -> tuple[dict[str, float], list[int], list[str]]:
+    """The DP results in the top rows of the other finished parts of the same run, for a part's pruning.
+
+    A part screened after others prunes against their results as well
+    (``prior`` of :func:`~hevpg_modes.design.screening.run.screen`): the
+    whole space's k-th best is at most that of the classes found so far, so
+    fewer of its classes need a DP and :func:`merge_parts` still certifies
+    the whole space (it re-checks every certificate from the bounds of the
+    classes left unevaluated).
+
+    Parameters
+    ----------
+    folder : path-like
+        The ``--out`` of ``hevpg screen --part I/N``.
+    index, count : int
+        This part: I of N.
+    reference : mapping
+        What a part of the same run has in its ``screen.json``: ``part``
+        (``space``, ``top``, ``top_per_group``, ``layouts_of_space``),
+        ``cycles``, ``dp_options`` and ``objective``.
+
+    Returns
+    -------
+    values : dict
+        Class id -> objective value [g] of the ``ok`` rows in those parts' top rows.
+    used : list of int
+        The parts they come from.
+    skipped : list of str
+        One line per finished part not used, and why (another run, or an older screen.json without class ids).
+    """
+    root = Path(folder)
+    values: dict[str, float] = {}
+    used: list[int] = []
+    skipped: list[str] = []
+    if not root.is_dir():
+        return values, used, skipped
+    for sub in sorted(root.iterdir()):
+        m = _PART_DIR.match(sub.name)
+        if not m or int(m.group(2)) != count or int(m.group(1)) == index or not (sub / "screen.json").is_file():
+            continue
+        j = int(m.group(1))
+        try:
+            summary = _read_summary(sub / "screen.json", j, count)
+        except InputFileError as exc:
+            skipped.append(f"part {j}: {exc}")
+            continue
+        differ = [key for key in ("cycles", "dp_options", "objective") if summary.get(key) != reference.get(key)]
+        differ += [f"part.{key}" for key in ("space", "top", "top_per_group", "layouts_of_space")
+                   if summary["part"].get(key) != reference["part"].get(key)]
+        rows = summary.get("rows") or []
+        if differ:
+            skipped.append(f"part {j}: another run ({', '.join(differ)} differ)")
+        elif any("class_id" not in r for r in rows):
+            skipped.append(f"part {j}: its screen.json has no class ids (written by an older version)")
+        else:
+            used.append(j)
+            for r in rows:
+                if r.get("status") == "ok" and r.get(OBJECTIVE_COLUMN) is not None:
+                    values[str(r["class_id"])] = float(r[OBJECTIVE_COLUMN])
+    return values, used, skipped
 
 
 def _read_summary(path: Path, index: int, count: int) -> dict:
@@ -188,6 +256,8 @@ class _Collector:
         self.others: pd.DataFrame | None = None
         self.ids: list[np.ndarray] = []
         self.low: list[pd.DataFrame] = []  # unevaluated ok classes with a bound below the largest placed value
+        self.lowest: pd.DataFrame | None = None  # per clutch count, the lowest bounds of unevaluated ok classes
+        self.trimmed: dict[int, float] = {}  # clutch count -> every unevaluated ok class not in lowest is above it
         self.columns: list[str] | None = None
 
     def add(self, chunk: pd.DataFrame) -> None:
@@ -204,8 +274,34 @@ class _Collector:
         rest = chunk[~chunk["evaluated"]]
         ok = rest[(rest["status"] == "ok") & (rest["lower_bound_g"] < self.limit)]
         self.low.append(ok[["class_id", "lower_bound_g"]])
+        self._keep_lowest(rest[rest["status"] == "ok"])
         both = rest if self.others is None else pd.concat([self.others, rest])
         self.others = _order(both).drop_duplicates("class_id").head(self.keep)
+
+    def _keep_lowest(self, ok: pd.DataFrame) -> None:
+        """Keep the ``_FLOOR_ROWS`` lowest bounds per clutch count (a class may be evaluated by another part)."""
+        both = ok[["class_id", "n_clutches", "lower_bound_g"]].fillna({"lower_bound_g": np.inf})
+        if self.lowest is not None:
+            both = pd.concat([self.lowest, both])
+        kept = []
+        for g in sorted(both["n_clutches"].unique()):
+            group = both[both["n_clutches"] == g].drop_duplicates("class_id")
+            group = group.sort_values(["lower_bound_g", "class_id"], kind="stable")
+            if len(group) > _FLOOR_ROWS:
+                self.trimmed[int(g)] = min(self.trimmed.get(int(g), np.inf),
+                                           float(group["lower_bound_g"].iloc[_FLOOR_ROWS]))
+            kept.append(group.head(_FLOOR_ROWS))
+        self.lowest = pd.concat(kept) if kept else None
+
+    def floors(self, done: set) -> tuple[float, dict[int, float]]:
+        """:func:`~hevpg_modes.design.screening.result.pruned_floors` of the classes no part evaluated."""
+        by_count = dict(self.trimmed)
+        if self.lowest is not None:
+            left = self.lowest[~self.lowest["class_id"].isin(done)]
+            lowest = left.groupby("n_clutches")["lower_bound_g"].min()
+            for g, lb in zip(lowest.index.tolist(), lowest.tolist()):
+                by_count[int(g)] = min(by_count.get(int(g), np.inf), float(lb))
+        return min(by_count.values(), default=np.inf), by_count
 
     def frame(self) -> tuple[pd.DataFrame, int, pd.DataFrame]:
         """(kept rows ranked, distinct classes, the low bounds of classes no part evaluated)."""
@@ -220,7 +316,7 @@ class _Collector:
         return kept, n_classes, low
 
 
-def _rank_columns(frame: pd.DataFrame, top: int, top_per_group: int) -> None:
+def _rank_columns(frame: pd.DataFrame, top: int, top_per_group: int, floors: tuple[float, dict[int, float]]) -> None:
     """``rank``, ``tie_with_previous``, ``clutch_rank`` and ``certificate`` of the merged ranking (in place).
 
     The rules of a whole screening (:func:`~hevpg_modes.design.screening.result.mark_ranks` and
@@ -230,7 +326,7 @@ def _rank_columns(frame: pd.DataFrame, top: int, top_per_group: int) -> None:
     for row in rows:  # the CSV's empty cells are NaN; the rules read None
         row["gap_pct"] = None if pd.isna(row["gap_pct"]) else row["gap_pct"]
     mark_ranks(rows)
-    mark_certificates(rows, top, top_per_group)
+    mark_certificates(rows, top, top_per_group, floors)
     frame["rank"] = [r["rank"] for r in rows]
     frame["tie_with_previous"] = [r["tie_with_previous"] for r in rows]
     frame["clutch_rank"] = pd.array([r["clutch_rank"] for r in rows], dtype="Int64")
@@ -348,7 +444,7 @@ def merge_parts(folder: str | os.PathLike[str], keep: int = KEEP_ROWS,
             log(f"merge: part {i} of {count} read ({n_rows:,} classes; {n} of {len(finished)} finished parts)")
     frame, n_classes, low = collector.frame()
     top, top_per_group = int(spec_part["top"]), int(spec_part["top_per_group"])
-    _rank_columns(frame, top, top_per_group)
+    _rank_columns(frame, top, top_per_group, collector.floors(set(frame.loc[frame["evaluated"], "class_id"])))
     missing = [i for i in range(1, count + 1) if i not in finished]
     complete = not missing
     rows = _top_rows(frame, summaries, top)

@@ -229,6 +229,10 @@ def certificate(screen: ScreenFolder) -> dict:
     ``ok`` class that was not has a lower bound above the last of them (the
     branch and bound's pruning test): no pruned class can beat a top row.
 
+    A part that pruned against other parts' results (``prior_parts``) cannot
+    certify its own top beyond those results: it says so (``certified`` None)
+    and leaves the whole space to ``hevpg merge-parts``.
+
     Parameters
     ----------
     screen : ScreenFolder
@@ -245,6 +249,18 @@ def certificate(screen: ScreenFolder) -> dict:
         ``certified`` (True, False, or None when nothing can be checked) and
         ``why`` (one sentence).
     """
+    out = _certificate(screen)
+    this_part = screen.summary.get("part")
+    if out["certified"] is False and isinstance(this_part, dict) and this_part.get("prior_parts"):
+        n_cert = int((screen.frame["certificate"] == "top").sum())
+        out.update(certified=None, why=f"this part pruned against the results of {len(this_part['prior_parts'])} "
+                                       f"other part(s), so only its first {n_cert} row(s) are certified here; "
+                                       "hevpg merge-parts certifies the whole space")
+    return out
+
+
+def _certificate(screen: ScreenFolder) -> dict:
+    """:func:`certificate` of a folder ranked on its own."""
     f = screen.frame
     k = len(screen.top_rows)
     ok = f[f["status"] == "ok"]
