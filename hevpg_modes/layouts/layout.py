@@ -13,6 +13,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from fractions import Fraction
+from functools import lru_cache
 from itertools import combinations, permutations
 from math import comb
 from typing import Any
@@ -443,8 +444,20 @@ def canonical_layout(layout: Layout) -> Layout:
     ----------
     layout : Layout
     """
-    images = [relabel_layout(layout, p) for p in permutations(range(layout.n_pgs))]
-    return min(images, key=layout_encoding)
+    # relabel_layout's images, with the shafts found once: a relabelling maps each shaft onto a shaft, and a
+    # component sits on its shaft's first (smallest) node.
+    n = layout.n_pgs
+    shaft_of = {i: shaft for shaft in shaft_groups(layout.links, n) for i in shaft}
+    best = None
+    for perm in permutations(range(n)):
+        node = [3 * perm[i // 3] + i % 3 for i in range(3 * n)]
+        comps = tuple(min(node[j] for j in shaft_of[i]) for i in layout.components)
+        links = tuple(sorted((min(node[a], node[b]), max(node[a], node[b])) for a, b in layout.links))
+        if best is None or (comps, links) < best:
+            best = (comps, links)
+    assert best is not None
+    comps, links = best
+    return Layout(n, comps[0], comps[1], comps[2], comps[3], links)
 
 
 def unique_layouts(n_pgs: int, share: str = "none", links: int = 0) -> list[Layout]:
@@ -463,8 +476,14 @@ def unique_layouts(n_pgs: int, share: str = "none", links: int = 0) -> list[Layo
     -------
     list of Layout
     """
+    return list(_unique_layouts(n_pgs, share, links))
+
+
+@lru_cache(maxsize=16)
+def _unique_layouts(n_pgs: int, share: str, links: int) -> tuple[Layout, ...]:
+    # Kept: the 3-PG two-link listing takes about 45 s, and one screening asks for it up to three times.
     reps = {canonical_layout(l) for l in labelled_layouts(n_pgs, share, links)}
-    return sorted(reps, key=listing_order)
+    return tuple(sorted(reps, key=listing_order))
 
 
 def listing_order(layout: Layout) -> tuple:

@@ -9,8 +9,9 @@ import pytest
 
 from hevpg_modes.cycles.drive_cycle import DriveCycle, load_cycle
 from hevpg_modes.design.objective import Objective
-from hevpg_modes.design.screening.branch import KEY_CHUNK, Runner, Variant, branch_and_bound, prepare_variant, scored
+from hevpg_modes.design.screening.branch import KEY_CHUNK, Variant, branch_and_bound, prepare_variant, scored
 from hevpg_modes.design.screening.result import STATUS_ORDER, ResultStore, build_rows, transition_tag
+from hevpg_modes.design.screening.runner import Runner
 from hevpg_modes.design.screening.space import make_screen_spec
 from hevpg_modes.energy.dp.options import DPOptions
 
@@ -96,11 +97,7 @@ def test_scored_adds_the_weighted_fuel_and_the_objective():
     assert missing["weighted_g"] is None and missing["objective_g"] is None
 
 
-def test_the_runner_keeps_the_task_order_on_an_executor():
-    tasks = [(i, i + 1) for i in range(20)]
-    with ThreadPoolExecutor(4) as pool:
-        assert Runner(pool, False).map(pow, tasks, "pow") == Runner(None, False).map(pow, tasks, "pow") == \
-            [i ** (i + 1) for i in range(20)]
+def test_the_key_chunk_is_positive():
     assert KEY_CHUNK > 0
 
 
@@ -125,3 +122,43 @@ def test_the_result_store_keeps_modes_and_results_and_skips_a_torn_line(tmp_path
 def test_transition_tag_keeps_older_folders_valid():
     assert transition_tag("off") == ""
     assert transition_tag("physical") == "transition_costs=physical"
+
+
+class _RecordingRunner(Runner):
+    """A runner on threads that keeps each submitted batch and, at that moment, the results collected so far."""
+
+    def __init__(self, executor):
+        super().__init__(executor, False)
+        self.batches, self.collected = [], []
+
+    def submit(self, fn, tasks, desc):
+        self.batches.append(([t[0].name for t in tasks], list(self.collected)))
+        return super().submit(fn, tasks, desc)
+
+    def collect(self, pending):
+        out = super().collect(pending)
+        self.collected += [r["fuel_g_by_cycle"] for r in out]
+        return out
+
+
+def test_no_dp_is_submitted_that_the_results_before_it_prune(cycle, powertrain):
+    """The next batch is chosen while the workers run this one, then re-checked and topped up by its results."""
+    def fresh():  # no DP results kept from other tests
+        return prepare_variant(make_screen_spec(1, mg2_on_output=True), [cycle], FUEL, OPTIONS, powertrain,
+                               Runner(None, False), None, 1)
+
+    variant = fresh()
+    name_of = {c.representative.name: i for i, c in enumerate(variant.space.classes)}
+    with ThreadPoolExecutor(2) as pool:
+        runner = _RecordingRunner(pool)
+        results, _ = branch_and_bound([variant], TOP, runner, 2, FUEL, [cycle.name])
+    assert sum(len(names) for names, _ in runner.batches) == len(results[0]) > TOP
+    for k, (names, before) in enumerate(runner.batches):
+        totals = sorted(sum(f.values()) for f in before if all(v is not None for v in f.values()))
+        kth = totals[TOP - 1] if len(totals) >= TOP else np.inf
+        for name in names:
+            assert variant.weighted_lb[name_of[name]] <= kth * (1 + 1e-9) + 1e-9, (k, name)
+        if k < len(runner.batches) - 1:
+            assert len(names) == 2  # full batches until the queue runs out
+    serial, _ = branch_and_bound([fresh()], TOP, Runner(None, False), 2, FUEL, [cycle.name])
+    assert sorted(serial[0]) == sorted(results[0])

@@ -14,8 +14,8 @@ from hevpg_modes.base.run_control import make_pool, stop_pool
 from hevpg_modes.cli import main
 from hevpg_modes.cycles.drive_cycle import DriveCycle, load_cycle
 from hevpg_modes.design.screening import make_screen_spec, screen
-from hevpg_modes.design.screening.branch import Runner
 from hevpg_modes.design.screening.result import ResultStore
+from hevpg_modes.design.screening.runner import Runner
 from hevpg_modes.design.screening.space import (
     SpaceMerger,
     build_space,

@@ -17,8 +17,9 @@ from hevpg_modes.cycles.drive_cycle import DriveCycle, load_cycle
 from hevpg_modes.design.objective import OBJECTIVE_COLUMN as OBJECTIVE
 from hevpg_modes.design.objective import Objective
 from hevpg_modes.design.screening.bound import change_cost_lower_g, mode_table, transition_bounds
-from hevpg_modes.design.screening.branch import Runner, branch_and_bound, prepare_variant
+from hevpg_modes.design.screening.branch import branch_and_bound, prepare_variant
 from hevpg_modes.design.screening.modes_cache import ModeSummary, mode_summary
+from hevpg_modes.design.screening.runner import Runner
 from hevpg_modes.design.screening.space import make_screen_spec
 from hevpg_modes.design.screening.tasks import dp_design
 from hevpg_modes.energy.candidates import generate_candidates, resolve_grid, step_demand

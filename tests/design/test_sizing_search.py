@@ -6,7 +6,8 @@ import pytest
 
 from hevpg_modes.cycles.drive_cycle import DriveCycle, load_cycle
 from hevpg_modes.design.objective import Objective
-from hevpg_modes.design.screening.branch import Runner, prepare_variant
+from hevpg_modes.design.screening.branch import prepare_variant
+from hevpg_modes.design.screening.runner import Runner
 from hevpg_modes.design.screening.space import make_screen_spec
 from hevpg_modes.design.sizing.refine import RefinedSizing, refine_sizing
 from hevpg_modes.design.sizing.result import PARETO_OBJECTIVES, SizingResult

@@ -618,3 +618,20 @@ def test_cli_errors(capsys):
     assert "EnumerationError" in err and "--mg2-on-output" in err and "Traceback" not in err
     assert main(["enumerate", "--pgs", "2", "--reach", "hyperdrive", "--no-progress"]) == 2
     assert "unknown mode type" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("n_pgs, links", [(2, 1), (2, 2), (3, 2)])
+def test_the_canonical_layout_is_the_smallest_relabelled_image(n_pgs, links):
+    """canonical_layout finds the shafts once; it must equal the smallest of relabel_layout's images."""
+    from itertools import permutations
+
+    layouts = lay.labelled_layouts(n_pgs, "none", links)[::7]
+    for layout in layouts:
+        images = [lay.relabel_layout(layout, p) for p in permutations(range(n_pgs))]
+        assert lay.canonical_layout(layout) == min(images, key=lay.layout_encoding)
+
+
+def test_the_layout_listing_is_computed_once_and_handed_out_as_a_new_list():
+    first = lay.unique_layouts(2, "none", 1)
+    first.clear()
+    assert len(lay.unique_layouts(2, "none", 1)) == len(lay.unique_layouts(2, "none", 1)) > 0

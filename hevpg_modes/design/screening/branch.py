@@ -24,18 +24,17 @@ from __future__ import annotations
 import heapq
 import os
 from collections.abc import Callable, Sequence
-from concurrent.futures import Executor
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
-from tqdm import tqdm
 
 from hevpg_modes.base.request_size import check_screen_modes_size
 from hevpg_modes.design.objective import OBJECTIVE_COLUMN, Objective
 from hevpg_modes.design.screening.bound import ClassBounds, ModeTable, class_bounds, mode_table, transition_bounds
 from hevpg_modes.design.screening.mode_store import ModeStore, open_mode_store, summarise_and_store
 from hevpg_modes.design.screening.modes_cache import key_relations, mode_cost
+from hevpg_modes.design.screening.runner import Pending, Runner
 from hevpg_modes.design.screening.space import DesignSpace, ScreenSpec, build_space
 from hevpg_modes.design.screening.tasks import class_id, dp_design
 from hevpg_modes.energy.control_grid import resolve_grid
@@ -49,7 +48,7 @@ if TYPE_CHECKING:  # the types only
     from hevpg_modes.cycles.drive_cycle import DriveCycle
     from hevpg_modes.design.screening.result import ResultStore
 
-__all__ = ["KEY_CHUNK", "Runner", "Variant", "prepare_variant", "branch_and_bound", "shortfall_fill", "scored"]
+__all__ = ["KEY_CHUNK", "Variant", "prepare_variant", "branch_and_bound", "shortfall_fill", "scored"]
 
 #: Column-space keys per task of the exact algebra.
 KEY_CHUNK = 24
@@ -63,110 +62,6 @@ _TIGHT_CHUNK = 64
 #: them is DP-ed whatever the results so far, so a batch needs no certificate between its DPs, and larger
 #: batches keep the workers busy (fewer waits for a batch's slowest DP).
 _FLOOR_BATCH = 8
-
-
-class Runner:
-    """Runs tasks on the executor (or in this process) and reports progress on stderr.
-
-    Parameters
-    ----------
-    executor : concurrent.futures.Executor or None
-    progress : bool
-        Progress bars (tqdm) on stderr.
-    log : callable, optional
-        Writes one line of text (the phases' size and time estimates); None: silent.
-    estimate : callable, optional
-        ``estimate(desc, tasks)`` -> the line :meth:`map` writes before it starts (or None).
-    """
-
-    def __init__(self, executor: Executor | None, progress: bool, log: Callable[[str], object] | None = None,
-                 estimate: Callable[[str, Sequence[tuple]], str | None] | None = None) -> None:
-        self.executor, self.progress = executor, progress
-        self.log, self.estimate = log, estimate
-        self._bars: dict[str, Any] = {}
-
-    def note(self, text: str) -> None:
-        """Write one line (an estimate, a phase done) when the runner has a ``log``.
-
-        Parameters
-        ----------
-        text : str
-        """
-        if self.log is not None:
-            self.log(text)
-
-    def bar(self, total: int, desc: str, unit: str = "it") -> Any:
-        """A progress bar on stderr (disabled without ``progress``); close it, or use it in a ``with``.
-
-        Parameters
-        ----------
-        total : int
-        desc : str
-        unit : str
-
-        Returns
-        -------
-        tqdm.tqdm
-        """
-        return tqdm(total=total, desc=desc, disable=not self.progress, leave=False, unit=unit)
-
-    def expect(self, desc: str, total: int) -> None:
-        """Count the tasks of every later :meth:`map` labelled ``desc`` on one bar of ``total`` (the DP batches).
-
-        Parameters
-        ----------
-        desc : str
-        total : int
-            The most tasks expected (the bar shows how many of them ran).
-        """
-        old = self._bars.pop(desc, None)
-        if old is not None:
-            old.close()
-        self._bars[desc] = self.bar(total, desc)
-
-    def close(self) -> None:
-        """Close the bars of :meth:`expect`."""
-        for bar in self._bars.values():
-            bar.close()
-        self._bars.clear()
-
-    def map(self, fn: Callable[..., Any], tasks: Sequence[tuple], desc: str) -> list:
-        """``[fn(*t) for t in tasks]``, on the executor when there is one.
-
-        Parameters
-        ----------
-        fn : callable
-        tasks : list of tuple
-        desc : str
-            Progress-bar label.
-
-        Returns
-        -------
-        list
-        """
-
-        if self.estimate is not None and tasks:
-            line = self.estimate(desc, tasks)
-            if line:
-                self.note(line)
-        shared = self._bars.get(desc)
-        bar = shared if shared is not None else self.bar(len(tasks), desc)
-        try:
-            if self.executor is None:
-                out = []
-                for t in tasks:
-                    out.append(fn(*t))
-                    bar.update()
-                return out
-            futures = [self.executor.submit(fn, *t) for t in tasks]
-            out = []
-            for f in futures:
-                out.append(f.result())
-                bar.update()
-            return out
-        finally:
-            if shared is None:
-                bar.close()
 
 
 def scored(r: dict, objective: Objective, names: Sequence[str], n_clutches: int, n_failed: int = 0) -> dict:
@@ -439,18 +334,31 @@ def prepare_variant(spec: ScreenSpec, cycles: Sequence[DriveCycle], objective: O
                    w, model, speeds, np.zeros(len(space.classes), dtype=bool), n_clutches)
 
 
-def _evaluate(variants, batch, runner, desc="DP") -> None:
-    """DP the (variant, class) pairs of ``batch`` not yet done (results kept in each variant and its store)."""
+def _submit(variants, batch, runner, desc="DP") -> tuple[list, Pending | None]:
+    """Hand the DPs of the (variant, class) pairs of ``batch`` not yet done to the runner: (those pairs, pending)."""
     todo = [(v, i) for v, i in batch if class_id(variants[v].space.classes[i].keys) not in variants[v].done]
     if not todo:
-        return
+        return todo, None
     tasks = [(variants[v].space.classes[i].representative,) + variants[v].task_args for v, i in todo]
-    for (v, i), r in zip(todo, runner.map(dp_design, tasks, desc)):
+    return todo, runner.submit(dp_design, tasks, desc)
+
+
+def _store(variants, todo, pending, runner) -> None:
+    """Wait for :func:`_submit`'s DPs; keep their results in each variant and its store."""
+    if pending is None:
+        return
+    for (v, i), r in zip(todo, runner.collect(pending)):
         var = variants[v]
         cid = class_id(var.space.classes[i].keys)
         var.done[cid] = r
         if var.store is not None:
             var.store.append_result(cid, r)
+
+
+def _evaluate(variants, batch, runner, desc="DP") -> None:
+    """DP the (variant, class) pairs of ``batch`` not yet done (results kept in each variant and its store)."""
+    todo, pending = _submit(variants, batch, runner, desc)
+    _store(variants, todo, pending, runner)
 
 
 def _result(var, i, objective, names, n_failed: int = 0) -> dict:
@@ -565,39 +473,69 @@ def branch_and_bound(variants: Sequence[Variant], top: int, runner: Runner, n_ba
     rejected : list of dict
         Per variant: class index -> what ``admit`` returned (also the penalised pairs).
     """
-    items = sorted((float(var.weighted_lb[i]), v, i) for v, var in enumerate(variants) for i in var.order)
-    # The queue: (bound, variant, class, tight); sorted, so already a heap.  A pair whose bound can still be
-    # tightened goes back in with its transition bound before it may be DP-ed (and then pruned or not).
-    queue = [(lb, v, i, not variants[v].needs_tightening(i)) for lb, v, i in items]
-    results: list[dict] = [{} for _ in variants]
-    rejected: list[dict] = [{} for _ in variants]
-    best: list = [float(b) for b in prior_best]
-    best_of: dict[int, list] = {}  # group -> objective values found
-    next_plain = 0  # items before it are tightened or need not be
-    all_groups = {int(variants[v].groups[i]) for _, v, i in items} if top_per_group else set()
-    floor_dps = 0  # new DPs spent on pairs only the floor keeps
-    while queue:
-        cutoff_of = _Cutoffs(variants, best, best_of, top, top_per_group, floor, all_groups)
+    search = _Search(variants, top, n_batch, objective, floor, admit, top_per_group, floor_budget, prior_best)
+    batch = search.next_batch()
+    while batch:
+        todo, pending = _submit(variants, batch, runner)
+        # The next batch is chosen, and its bounds tightened here, while the workers run this one; it is chosen
+        # by the results so far, and what this batch's results prune of it is dropped before it is submitted.
+        upcoming = search.next_batch()
+        _store(variants, todo, pending, runner)
+        search.record(batch, names)
+        batch = search.still_needed(upcoming)
+        # Topped up by the latest results: the batches (so the DPs) are those of choosing each one after the last
+        # batch's results (the pairs the older results kept and the newer ones prune come before the others).
+        batch += search.next_batch(len(batch))
+    return search.results, search.rejected
+
+
+class _Search:
+    """The state of :func:`branch_and_bound`: the queue of (bound, variant, class, tight) and the results so far."""
+
+    def __init__(self, variants, top, n_batch, objective, floor, admit, top_per_group, floor_budget, prior_best):
+        self.variants, self.top, self.n_batch, self.objective = variants, top, n_batch, objective
+        self.floor, self.admit, self.top_per_group, self.floor_budget = floor, admit, top_per_group, floor_budget
+        self.items = sorted((float(var.weighted_lb[i]), v, i) for v, var in enumerate(variants) for i in var.order)
+        # Sorted, so already a heap.  A pair whose bound can still be tightened goes back in with its transition
+        # bound before it may be DP-ed (and then pruned or not).
+        self.queue = [(lb, v, i, not variants[v].needs_tightening(i)) for lb, v, i in self.items]
+        self.results: list[dict] = [{} for _ in variants]
+        self.rejected: list[dict] = [{} for _ in variants]
+        self.best: list = [float(b) for b in prior_best]
+        self.best_of: dict[int, list] = {}  # group -> objective values found
+        self.next_plain = 0  # items before it are tightened or need not be
+        self.all_groups = {int(variants[v].groups[i]) for _, v, i in self.items} if top_per_group else set()
+        self.floor_dps = 0  # new DPs spent on pairs only the floor keeps
+
+    def cutoffs(self, floor: float) -> _Cutoffs:
+        return _Cutoffs(self.variants, self.best, self.best_of, self.top, self.top_per_group, floor, self.all_groups)
+
+    def next_batch(self, have: int = 0) -> list[tuple[int, int]]:
+        """The next pairs to DP, by increasing bound, past those the results so far prune (empty: none is left).
+
+        ``have``: pairs already in the batch this one tops up.
+        """
+        variants, queue = self.variants, self.queue
+        cutoff_of = self.cutoffs(self.floor)
         # What the certificates alone would DP: a pair past them is kept by the floor alone (and counted
         # against its budget).  The certificates only tighten, so such a pair stays so until it is DP-ed.
-        without_floor = (None if floor == -np.inf else
-                         _Cutoffs(variants, best, best_of, top, top_per_group, -np.inf, all_groups))
+        without_floor = None if self.floor == -np.inf else self.cutoffs(-np.inf)
         stop = cutoff_of.stop
         batch: list[tuple[int, int]] = []
-        while queue and len(batch) < n_batch * _FLOOR_BATCH:
+        while queue and have + len(batch) < self.n_batch * _FLOOR_BATCH:
             lb, v, i, tight = queue[0]
             if lb > stop:
-                queue = []
+                queue.clear()
                 break
             if lb > cutoff_of(v, i):
                 heapq.heappop(queue)  # pruned: its bound already exceeds every certificate it could enter
                 continue
             floor_only = without_floor is not None and lb > without_floor(v, i)
-            if len(batch) >= n_batch and not floor_only:
+            if have + len(batch) >= self.n_batch and not floor_only:
                 break  # past a plain batch, only pairs the floor alone keeps (DP-ed whatever the results)
             if not tight:
                 if variants[v].needs_tightening(i):
-                    next_plain = _tighten_next(variants, items, next_plain, cutoff_of, stop, queue)
+                    self.next_plain = _tighten_next(variants, self.items, self.next_plain, cutoff_of, stop, queue)
                     if variants[v].needs_tightening(i):  # not reached by the scan (cannot happen): on its own
                         variants[v].tighten([i])
                         heapq.heappush(queue, (float(variants[v].weighted_lb[i]), v, i, True))
@@ -605,24 +543,38 @@ def branch_and_bound(variants: Sequence[Variant], top: int, runner: Runner, n_ba
                     heapq.heappop(queue)  # the plain entry of a pair tightened already
                 continue
             heapq.heappop(queue)
-            if floor_only and floor_budget is not None:
+            if floor_only and self.floor_budget is not None:
                 if class_id(variants[v].space.classes[i].keys) not in variants[v].done:
-                    if floor_dps >= floor_budget:
+                    if self.floor_dps >= self.floor_budget:
                         continue  # past the budget: left unevaluated (the rank becomes an interval)
-                    floor_dps += 1
-            failed = admit(v, i) if admit is not None else None
+                    self.floor_dps += 1
+            failed = self.admit(v, i) if self.admit is not None else None
             if failed is not None:
-                rejected[v][i] = failed
-                if objective.requirements_are_constraints:
+                self.rejected[v][i] = failed
+                if self.objective.requirements_are_constraints:
                     continue
             batch.append((v, i))
-        _evaluate(variants, batch, runner)
+        return batch
+
+    def still_needed(self, batch: list[tuple[int, int]]) -> list[tuple[int, int]]:
+        """The pairs of a batch chosen before the last results that those results do not prune (the others dropped)."""
+        cutoff_of = self.cutoffs(self.floor)
+        kept = []
         for v, i in batch:
-            r = results[v][i] = _result(variants[v], i, objective, names, len(rejected[v].get(i) or ()))
+            if float(self.variants[v].weighted_lb[i]) <= cutoff_of(v, i):
+                kept.append((v, i))
+            elif not self.objective.requirements_are_constraints:
+                self.rejected[v].pop(i, None)  # pruned before it was judged
+        return kept
+
+    def record(self, batch: list[tuple[int, int]], names: Sequence[str]) -> None:
+        """The DP results of ``batch`` scored, and counted for the k-th best and the group bests."""
+        for v, i in batch:
+            r = self.results[v][i] = _result(self.variants[v], i, self.objective, names,
+                                             len(self.rejected[v].get(i) or ()))
             if r["status"] == "ok" and r[OBJECTIVE_COLUMN] is not None:
-                best.append(r[OBJECTIVE_COLUMN])
-                best_of.setdefault(int(variants[v].groups[i]), []).append(r[OBJECTIVE_COLUMN])
-    return results, rejected
+                self.best.append(r[OBJECTIVE_COLUMN])
+                self.best_of.setdefault(int(self.variants[v].groups[i]), []).append(r[OBJECTIVE_COLUMN])
 
 
 def shortfall_fill(variants: Sequence[Variant], results: Sequence[dict], top: int, runner: Runner, objective: Objective,

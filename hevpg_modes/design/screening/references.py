@@ -26,9 +26,10 @@ import sympy as sp
 from hevpg_modes.base.data_files import MAX_TABLE_BYTES, parse_json_text, path_excerpt, read_text_file
 from hevpg_modes.constants import THESIS_PRESETS
 from hevpg_modes.design.objective import OBJECTIVE_COLUMN, Objective
-from hevpg_modes.design.screening.branch import Runner, scored
+from hevpg_modes.design.screening.branch import scored
 from hevpg_modes.design.screening.modes_cache import relation_key
 from hevpg_modes.design.screening.result import ResultStore
+from hevpg_modes.design.screening.runner import Runner
 from hevpg_modes.design.screening.space import ScreenSpec, space_layouts
 from hevpg_modes.design.screening.tasks import class_id, dp_topology
 from hevpg_modes.energy.operating_modes import modes_for

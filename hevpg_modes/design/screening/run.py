@@ -37,7 +37,6 @@ from hevpg_modes.cycles.drive_cycle import DriveCycle, load_cycle
 from hevpg_modes.design.objective import OBJECTIVE_COLUMN, Objective
 from hevpg_modes.design.screening.branch import (
     KEY_CHUNK,
-    Runner,
     Variant,
     branch_and_bound,
     prepare_variant,
@@ -52,6 +51,7 @@ from hevpg_modes.design.screening.references import (
     reference_runs,
 )
 from hevpg_modes.design.screening.result import ResultStore, ScreenResult, build_rows, mark_certificates, transition_tag
+from hevpg_modes.design.screening.runner import Runner
 from hevpg_modes.design.screening.space import (
     DesignSpace,
     ScreenSpec,

@@ -29,9 +29,10 @@ from hevpg_modes.constants import DEFAULT_CYCLE
 from hevpg_modes.design.objective import Objective
 from hevpg_modes.design.performance.metrics import performance_figures
 from hevpg_modes.design.performance.requirements import check_requirements, parse_requirements_text, requirement_inputs
-from hevpg_modes.design.screening.branch import Runner, Variant, branch_and_bound, prepare_variant, shortfall_fill
+from hevpg_modes.design.screening.branch import Variant, branch_and_bound, prepare_variant, shortfall_fill
 from hevpg_modes.design.screening.result import ResultStore, build_rows, transition_tag
 from hevpg_modes.design.screening.run import check_screen_options, load_cycles, resolve_objective
+from hevpg_modes.design.screening.runner import Runner
 from hevpg_modes.design.sizing.result import SizingResult, sizing_rows
 from hevpg_modes.design.sizing.scaling import CostModel, scaled_powertrain
 from hevpg_modes.design.sizing.variables import SizingVariant, variant_spec
