@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
+from functools import lru_cache
 from typing import TYPE_CHECKING
 
 from hevpg_modes.errors import EnumerationError
@@ -186,6 +187,18 @@ def space_part(spec: ScreenSpec, index: int, count: int) -> tuple[ScreenSpec, in
     return replace(spec, layouts=tuple(positions[index - 1::count])), len(positions)
 
 
+@lru_cache(maxsize=65536)
+def _layout_label(layout: Layout) -> str:
+    # The names of a part's million classes and their members are written for its CSV: the few thousand
+    # layouts and clutch candidates are named once each.
+    return layout.label
+
+
+@lru_cache(maxsize=1 << 20)
+def _clutch_name(layout: Layout, candidate: tuple[int, int]) -> str:
+    return element_name(candidate, layout.n_pgs, disconnect_shafts(layout))
+
+
 @dataclass(frozen=True, slots=True)
 class DesignRecord:
     """One design: a layout and a clutch set.
@@ -209,9 +222,8 @@ class DesignRecord:
     @property
     def name(self) -> str:
         """``e=C1 mg1=S1 mg2=R1 out=R1 | S1-R1+C1-gnd``."""
-        shafts = disconnect_shafts(self.layout)
-        cl = "+".join(element_name(c, self.layout.n_pgs, shafts) for c in self.clutches) or "no clutch"
-        return f"{self.layout.label} | {cl}"
+        cl = "+".join(_clutch_name(self.layout, c) for c in self.clutches) or "no clutch"
+        return f"{_layout_label(self.layout)} | {cl}"
 
     def to_topology(self, ratios: Sequence | None = None, name: str | None = None,
                     final_drive: str | float | None = None) -> Topology:
