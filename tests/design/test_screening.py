@@ -74,9 +74,14 @@ def test_certified_top_k_with_physical_transition_costs(short_cycle):
             brute.append(r["fuel_g_by_cycle"][short_cycle.name])
     got = [r["total_fuel_g"] for r in res.top(k) if r["status"] == "ok"]
     np.testing.assert_allclose(got, sorted(brute)[:k], rtol=1e-9)
-    # pricing the transitions costs fuel, and the weaker bound prunes less
+    # pricing the transitions costs fuel, and the bound, which prices them from below, lies further below the DP
     assert got[0] > off.top(1)[0]["total_fuel_g"]
-    assert res.counts["dp_runs"] >= off.counts["dp_runs"]
+
+    def median_gap(r):
+        return np.median([(x["total_fuel_g"] - x["lower_bound_g"]) / x["total_fuel_g"] for x in r.rows
+                          if x["evaluated"] and x["status"] == "ok"])
+
+    assert median_gap(res) > median_gap(off) > 0
 
 
 def test_class_members_have_identical_results_and_modes(short_cycle):

@@ -132,7 +132,9 @@ class _RecordingRunner(Runner):
         self.batches, self.collected = [], []
 
     def submit(self, fn, tasks, desc):
+        in_flight = sum(len(names) for names, _ in self.batches) - len(self.collected)
         self.batches.append(([t[0].name for t in tasks], list(self.collected)))
+        self.most_in_flight = max(getattr(self, "most_in_flight", 0), in_flight + len(tasks))
         return super().submit(fn, tasks, desc)
 
     def collect(self, pending):
@@ -142,7 +144,7 @@ class _RecordingRunner(Runner):
 
 
 def test_no_dp_is_submitted_that_the_results_before_it_prune(cycle, powertrain):
-    """The next batch is chosen while the workers run this one, then re-checked and topped up by its results."""
+    """Each DP is chosen by the results collected before it, while the workers run the DPs in flight."""
     def fresh():  # no DP results kept from other tests
         return prepare_variant(make_screen_spec(1, mg2_on_output=True), [cycle], FUEL, OPTIONS, powertrain,
                                Runner(None, False), None, 1)
@@ -158,7 +160,7 @@ def test_no_dp_is_submitted_that_the_results_before_it_prune(cycle, powertrain):
         kth = totals[TOP - 1] if len(totals) >= TOP else np.inf
         for name in names:
             assert variant.weighted_lb[name_of[name]] <= kth * (1 + 1e-9) + 1e-9, (k, name)
-        if k < len(runner.batches) - 1:
-            assert len(names) == 2  # full batches until the queue runs out
+    # n_batch 2: one DP more in flight than one worker would need, never more
+    assert runner.most_in_flight == 2
     serial, _ = branch_and_bound([fresh()], TOP, Runner(None, False), 2, FUEL, [cycle.name])
     assert sorted(serial[0]) == sorted(results[0])

@@ -5,11 +5,11 @@ per-mode summaries, the class bounds and the DP task arguments
 (:func:`prepare_variant`).  The plain screening has one variant; sizing
 (:mod:`hevpg_modes.design.sizing`) has one per ratio set, final drive and machine
 scale.  :func:`branch_and_bound` orders the (variant, class) pairs of every
-variant together by increasing bound and DPs them in batches while the bound
-does not exceed the k-th best DP total found so far over all variants: each
-bound is a lower bound of its own pair's DP total, so a pair that is not
-evaluated cannot be in the top k of the union.  With one variant the order
-and the batches are those of the screening before sizing existed.
+variant together by increasing bound and DPs them, a few in flight at a
+time, while the bound does not exceed the k-th best DP total found so far
+over all variants: each bound is a lower bound of its own pair's DP total,
+so a pair that is not evaluated cannot be in the top k of the union.  With
+one variant the order is that of the screening before sizing existed.
 
 With the DP's physical transition costs on, a pair's plain bound is
 tightened (:func:`~hevpg_modes.design.screening.bound.transition_bounds`,
@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import heapq
 import os
+from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
@@ -433,7 +434,9 @@ def branch_and_bound(variants: Sequence[Variant], top: int, runner: Runner, n_ba
         k.
     runner : Runner
     n_batch : int
-        DPs per batch.
+        Twice the workers: ``n_batch // 2 + 1`` DPs are in flight (one more
+        than the workers), and pairs only the ``floor`` keeps are handed out
+        up to ``_FLOOR_BATCH * n_batch`` at a time.
     objective : Objective
         What is ranked (and whether failed requirements reject or cost).
     names : list of str
@@ -474,19 +477,27 @@ def branch_and_bound(variants: Sequence[Variant], top: int, runner: Runner, n_ba
         Per variant: class index -> what ``admit`` returned (also the penalised pairs).
     """
     search = _Search(variants, top, n_batch, objective, floor, admit, top_per_group, floor_budget, prior_best)
-    batch = search.next_batch()
-    while batch:
-        todo, pending = _submit(variants, batch, runner)
-        # The next batch is chosen, and its bounds tightened here, while the workers run this one; it is chosen
-        # by the results so far, and what this batch's results prune of it is dropped before it is submitted.
-        upcoming = search.next_batch()
+    # A window of n_batch DPs in flight, collected oldest first: each new pair is chosen (and its transition bound
+    # computed, here) by the results collected so far while the workers run the others, so they do not wait for
+    # a batch's slowest DP, and the DPs run do not depend on which worker finishes first.
+    # n_batch is twice the workers: one more DP than the workers keeps them busy while the oldest is collected.
+    width = n_batch // 2 + 1
+    window: deque = deque()
+    in_flight = 0
+    while True:
+        while in_flight < width:
+            # One pair past the results so far (and any the floor alone keeps, DP-ed whatever the results).
+            batch = search.next_batch(n_batch - 1)
+            if not batch:
+                break
+            window.append((batch, _submit(variants, batch, runner)))
+            in_flight += len(batch)
+        if not window:
+            return search.results, search.rejected
+        batch, (todo, pending) = window.popleft()
+        in_flight -= len(batch)
         _store(variants, todo, pending, runner)
         search.record(batch, names)
-        batch = search.still_needed(upcoming)
-        # Topped up by the latest results: the batches (so the DPs) are those of choosing each one after the last
-        # batch's results (the pairs the older results kept and the newer ones prune come before the others).
-        batch += search.next_batch(len(batch))
-    return search.results, search.rejected
 
 
 class _Search:
@@ -555,17 +566,6 @@ class _Search:
                     continue
             batch.append((v, i))
         return batch
-
-    def still_needed(self, batch: list[tuple[int, int]]) -> list[tuple[int, int]]:
-        """The pairs of a batch chosen before the last results that those results do not prune (the others dropped)."""
-        cutoff_of = self.cutoffs(self.floor)
-        kept = []
-        for v, i in batch:
-            if float(self.variants[v].weighted_lb[i]) <= cutoff_of(v, i):
-                kept.append((v, i))
-            elif not self.objective.requirements_are_constraints:
-                self.rejected[v].pop(i, None)  # pruned before it was judged
-        return kept
 
     def record(self, batch: list[tuple[int, int]], names: Sequence[str]) -> None:
         """The DP results of ``batch`` scored, and counted for the k-th best and the group bests."""

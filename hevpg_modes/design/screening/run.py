@@ -205,21 +205,18 @@ def screen(spec: ScreenSpec, cycles: str | DriveCycle | Iterable[str | os.PathLi
     cycles : str, DriveCycle or sequence of them
         Bundled cycle names, CSV paths or cycles.
     weights : sequence of float, optional
-        Weight of each cycle in the ranked total (default: equal); a shorthand
-        for ``objective=Objective(weights=...)``.
+        Weight of each cycle in the ranked total (default: equal); ``objective=Objective(weights=...)`` for short.
     objective : Objective, optional
-        What is ranked (:class:`~hevpg_modes.design.objective.Objective`;
-        default: the weighted fuel).
+        What is ranked (:class:`~hevpg_modes.design.objective.Objective`; default: the weighted fuel).
     options : DPOptions, optional
         The DP's options, the same object and defaults as
         :func:`~hevpg_modes.energy.dp.run_dp` (physical transition costs), so
         that the screened fuel of a design is what ``run_dp`` gives it (the
-        bounds see its transition costs: docs/screening.md).  ``soc_final`` is ``sustain`` or ``free``.
+        bounds see its transition costs: docs/screening.md); ``soc_final`` ``sustain`` or ``free``.
     top : int
         The certified top ``top`` (ranked rows beyond are bounds only).
     top_per_group : int
-        Also certify the best ``top_per_group`` of each clutch count (0: off;
-        :meth:`ScreenResult.best_per_clutches`).
+        Also certify the best ``top_per_group`` of each clutch count (0: off; :meth:`ScreenResult.best_per_clutches`).
     powertrain : Powertrain, optional
         Default: the bundled thesis vehicle.
     executor : concurrent.futures.Executor, optional
@@ -254,13 +251,10 @@ def screen(spec: ScreenSpec, cycles: str | DriveCycle | Iterable[str | os.PathLi
     rank_budget : int, optional
         At most this many DPs for the ranks beyond the certified top (None: exact ranks); see docs/screening.md.
     prior : mapping, optional
-        Class id -> objective value [g] of classes of the same space DP-evaluated
-        by other runs with the same options (the finished parts of a space
-        screened in parts, :func:`~hevpg_modes.io.outputs.merge.finished_part_values`).
-        Those not in this run's space count for the k-th best, so fewer
-        classes are DP-evaluated; this run's rows beyond that k-th best are
-        then uncertified, and :func:`~hevpg_modes.io.outputs.merge.merge_parts`
-        certifies the whole space.
+        Class id -> objective value [g] found by other runs of the same space and
+        options (finished parts, :func:`~hevpg_modes.io.outputs.merge.finished_part_values`):
+        they count for the k-th best, so fewer classes are DP-evaluated; the
+        merge (:func:`~hevpg_modes.io.outputs.merge.merge_parts`) certifies the whole space.
     **changes
         :class:`~hevpg_modes.energy.dp.options.DPOptions` fields by name
         (``transition_costs="off"``, ``soc_final="free"``, ``grid="coarse"``,
@@ -300,10 +294,7 @@ def screen(spec: ScreenSpec, cycles: str | DriveCycle | Iterable[str | os.PathLi
         dp_args = var.task_args[1:4]
         presets_done, rank_done, floor = _references_first(spec.n_pgs, presets and rank_presets, rank_tasks, dp_args,
                                                            runner, store, objective, names)
-        outside = _outside(var, prior, runner)
-        results, _ = branch_and_bound([var], top, runner, n_batch, objective, names, floor, top_per_group=top_per_group,
-                                      floor_budget=rank_budget, prior_best=outside)
-        shortfall_fill([var], results, top, runner, objective, names, known=len(outside))
+        results = _search(var, top, runner, n_batch, objective, names, floor, top_per_group, rank_budget, prior)
         if presets and not rank_presets:
             presets_done = preset_runs(spec.n_pgs, dp_args, runner, store, objective, names)
         stopped = False
@@ -315,6 +306,15 @@ def screen(spec: ScreenSpec, cycles: str | DriveCycle | Iterable[str | os.PathLi
     found, ranked = _located(var, rows, presets_done, rank_done, fewer)
     return ScreenResult(spec, names, weights, soc_final, top, rows, var.space, _counts(var, results[0], t0), found,
                         fewer, options, objective, ranked, top_per_group)
+
+
+def _search(var, top, runner, n_batch, objective, names, floor, top_per_group, rank_budget, prior) -> list[dict]:
+    """The branch and bound of a screening's one variant (counting the prior's values), then the shortfall fill."""
+    outside = _outside(var, prior, runner)
+    results, _ = branch_and_bound([var], top, runner, n_batch, objective, names, floor, top_per_group=top_per_group,
+                                  floor_budget=rank_budget, prior_best=outside)
+    shortfall_fill([var], results, top, runner, objective, names, known=len(outside))
+    return results
 
 
 def _outside(var: Variant, prior: Mapping[str, float] | None, runner: Runner) -> list[float]:
@@ -371,7 +371,7 @@ def _variant(spec, cycles, objective, options, powertrain, runner, store, n_work
     runner.note(f"modes and bounds: {var.table.n_modes:,} distinct modes; {time.perf_counter() - t0:.1f} s")
     runner.note(f"bounds: {len(space.classes):,} classes, {len(var.order):,} can follow and meet the SoC "
                 f"condition; DPs by increasing bound while it can beat the top {top} (at most "
-                f"{len(var.order):,}, {n_batch} per batch, about {_DP_S_PER_STEP * n_steps:.1f} s each per worker)")
+                f"{len(var.order):,}, {n_batch // 2 + 1} at a time, about {_DP_S_PER_STEP * n_steps:.1f} s each per worker)")
     runner.expect("DP", len(var.order))
     return var
 

@@ -21,13 +21,13 @@ __all__ = ["Runner", "Pending"]
 class Pending:
     """Tasks handed to a :class:`Runner` and not collected yet (:meth:`Runner.submit`).
 
-    Attributes
+    Parameters
     ----------
     desc : str
         Progress-bar label.
-    futures : list of Future
+    futures : list of Future, optional
         On an executor.
-    done : list
+    done : list, optional
         Without an executor: the results, computed at once.
     """
 
