@@ -218,3 +218,15 @@ def test_with_the_mode_cache_the_checkpoint_keeps_no_second_copy_of_the_summarie
     # without the cache the checkpoint is the only copy, so it keeps them
     screen(SPEC, [short_cycle], top=3, presets=False, out_dir=tmp_path / "off", mode_cache="off")
     assert all(s is not None for s in _checkpoint_summaries(tmp_path / "off"))
+
+
+def test_the_dp_estimate_grows_with_the_modes_of_the_classes_dp_ed_first(short_cycle):
+    from hevpg_modes.design.screening import run as screen_run
+
+    lines: list[str] = []
+    screen(SPEC, [short_cycle], top=3, presets=False, mode_cache="off", log=lines.append)
+    [line] = [t for t in lines if t.startswith("bounds:")]
+    n_modes = int(line.split(": ")[-1].split()[0])
+    each = float(line.split("about ")[-1].split(" s each")[0])
+    assert n_modes >= 2 and "3 at a time" in line  # the window of the default one process: n_batch 4
+    assert each == pytest.approx(screen_run._DP_CPU_S_PER_MODE_STEP * short_cycle.n_steps * n_modes, abs=0.051)

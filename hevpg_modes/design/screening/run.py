@@ -77,7 +77,9 @@ _KEY_CHUNK = KEY_CHUNK
 _BUILD_CPU_S_PER_DESIGN = 40e-6
 _KEY_CPU_S = 2.7e-3
 _MODE_CPU_S_PER_STEP = 0.010 / 600
-_DP_S_PER_STEP = 1.0 / 600
+#: CPU seconds of one DP per step and operating mode of the class (US06, default grid: 0.15-0.55 s for 1-2 PG
+#: designs, 2.9 s for 3-PG designs of 18-21 modes).
+_DP_CPU_S_PER_MODE_STEP = 2.4e-4
 #: The final-SoC conditions the screening's bounds certify.
 SCREEN_SOC_FINAL_OPTIONS = ("sustain", "free")
 
@@ -369,9 +371,12 @@ def _variant(spec, cycles, objective, options, powertrain, runner, store, n_work
                           key_chunk=_KEY_CHUNK, mode_cache=mode_cache, space=space)
     n_steps = sum(c.n_steps for c in cycles)
     runner.note(f"modes and bounds: {var.table.n_modes:,} distinct modes; {time.perf_counter() - t0:.1f} s")
+    # The classes DP-ed first are those of the lowest bounds: their mode count sizes the estimate.
+    n_modes = float(np.median([len(var.class_modes[i]) for i in var.order[:200]])) if var.order else 0.0
     runner.note(f"bounds: {len(space.classes):,} classes, {len(var.order):,} can follow and meet the SoC "
                 f"condition; DPs by increasing bound while it can beat the top {top} (at most "
-                f"{len(var.order):,}, {n_batch // 2 + 1} at a time, about {_DP_S_PER_STEP * n_steps:.1f} s each per worker)")
+                f"{len(var.order):,}, {n_batch // 2 + 1} at a time, about "
+                f"{_DP_CPU_S_PER_MODE_STEP * n_steps * n_modes:.1f} s each per worker: {n_modes:.0f} modes a class)")
     runner.expect("DP", len(var.order))
     return var
 
