@@ -70,3 +70,18 @@ def test_a_design_that_can_never_charge_cannot_sustain(table, powertrain):
     np.testing.assert_array_equal(sustain.soc_infeasible, [False, True])
     free = class_bounds(tab, classes, powertrain.battery, 0.8, "free")
     np.testing.assert_array_equal(free.soc_infeasible, [False, False])  # a free final SoC has no end bound
+
+
+def test_the_bounds_over_the_keys_rows_are_the_bounds_over_the_modes(table, powertrain):
+    """A class is a union of keys: any, min and max over the keys' rows are those over its modes."""
+    from hevpg_modes.design.screening.bound import grouped_table
+
+    tab, key_modes = table
+    keys = list(key_modes)  # k1 = (a, b), k2 = (b, c)
+    grouped = grouped_table(tab, [key_modes[k] for k in keys])
+    assert grouped.n_modes == 2 and grouped.lagrangian[0].shape == (2, 3, 3)  # two rows and the padding row
+    for soc_final in ("free", "sustain"):
+        by_keys = class_bounds(grouped, [(0,), (1,), (0, 1)], powertrain.battery, 0.8, soc_final)
+        by_modes = class_bounds(tab, [(0, 1), (1, 2), (0, 1, 2)], powertrain.battery, 0.8, soc_final)
+        for field in ("followable", "unmet_steps", "lower_bound", "soc_infeasible"):
+            np.testing.assert_array_equal(getattr(by_keys, field), getattr(by_modes, field))

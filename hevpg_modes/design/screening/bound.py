@@ -36,7 +36,7 @@ if TYPE_CHECKING:  # the types only: the bounds are numpy over the stacked summa
     from hevpg_modes.design.screening.modes_cache import ModeSummary
     from hevpg_modes.energy.transition_costs import TransitionCostModel
 
-__all__ = ["ModeTable", "ClassBounds", "mode_table", "class_bounds", "change_cost_lower_g", "transition_bounds"]
+__all__ = ["grouped_table", "ModeTable", "ClassBounds", "mode_table", "class_bounds", "change_cost_lower_g", "transition_bounds"]
 
 _CHUNK = 256
 #: Working-set budget of :func:`transition_bounds` per chunk of classes [float64 values].
@@ -174,6 +174,44 @@ def _soc_infeasible(mch: np.ndarray, soc0: float, low_end: float, soc_min: float
         b = np.maximum(b - step, soc_min)
         bad |= b > soc_max + 1e-12
     return bad | (b > soc0 + 1e-12)
+
+
+def grouped_table(table: ModeTable, groups: Sequence[Sequence[int]]) -> ModeTable:
+    """A table whose row ``j`` stands for the modes ``groups[j]`` together, for :func:`class_bounds`.
+
+    A class's bound needs, per step, only whether some mode of it meets the
+    demand, the smallest Lagrangian cost and the largest charge over its
+    modes; over a union of groups those are the ``any``, ``min`` and ``max``
+    of the groups' own.  A class is a union of column-space keys, fewer than
+    its modes (a 2-PG one-link space: 7 keys and 12 modes a class), so its
+    bound over the keys' rows gathers fewer rows and is the same number.
+    Only ``feasible``, ``lagrangian`` and ``max_charge`` are filled.
+
+    Parameters
+    ----------
+    table : ModeTable
+    groups : sequence of sequence of int
+        Mode indices of each row.
+
+    Returns
+    -------
+    ModeTable
+        ``len(groups)`` rows and the padding row.
+    """
+    idx = _padded(list(groups), table.n_modes)
+    feas, lag, mch = [], [], []
+    for c in range(len(table.feasible)):
+        f, g, h = table.feasible[c], table.lagrangian[c], table.max_charge[c]
+        pad_f = np.zeros((1, f.shape[1]), dtype=bool)
+        feas.append(np.concatenate([f[idx].any(axis=1), pad_f]))
+        rows = np.full((g.shape[0], idx.shape[0] + 1, g.shape[2]), np.inf, dtype=g.dtype)
+        for start in range(0, idx.shape[0], _CHUNK * 16):  # bounded gathers: a 3-PG table is GBs
+            part = idx[start:start + _CHUNK * 16]
+            for m in range(g.shape[0]):
+                rows[m, start:start + part.shape[0]] = g[m][part].min(axis=1)
+        lag.append(rows)
+        mch.append(np.concatenate([h[idx].max(axis=1), np.full((1, h.shape[1]), -np.inf)]))
+    return ModeTable([None] * idx.shape[0], [None] * idx.shape[0], feas, lag, mch)
 
 
 def class_bounds(table: ModeTable, class_modes: list, battery: Battery, soc0: float, soc_final: str) -> ClassBounds:

@@ -32,7 +32,14 @@ import numpy as np
 
 from hevpg_modes.base.request_size import check_screen_modes_size
 from hevpg_modes.design.objective import OBJECTIVE_COLUMN, Objective
-from hevpg_modes.design.screening.bound import ClassBounds, ModeTable, class_bounds, mode_table, transition_bounds
+from hevpg_modes.design.screening.bound import (
+    ClassBounds,
+    ModeTable,
+    class_bounds,
+    grouped_table,
+    mode_table,
+    transition_bounds,
+)
 from hevpg_modes.design.screening.mode_store import ModeStore, open_mode_store, summarise_and_store
 from hevpg_modes.design.screening.modes_cache import key_relations, mode_cost
 from hevpg_modes.design.screening.runner import Pending, Runner
@@ -320,7 +327,11 @@ def prepare_variant(spec: ScreenSpec, cycles: Sequence[DriveCycle], objective: O
                          label, key_chunk, mode_store)
     table, key_modes = mode_table(per_key)
     class_modes = [sorted({m for k in c.keys for m in key_modes[k]}) for c in space.classes]
-    bounds = class_bounds(table, class_modes, powertrain.battery, float(powertrain.initial_soc), soc_final)
+    # The same bounds over the classes' keys (fewer rows than their modes: bound.grouped_table).
+    key_row = {k: j for j, k in enumerate(key_modes)}
+    bounds = class_bounds(grouped_table(table, list(key_modes.values())),
+                          [sorted({key_row[k] for k in c.keys}) for c in space.classes],
+                          powertrain.battery, float(powertrain.initial_soc), soc_final)
     # A cycle of weight 0 counts for nothing, also where its bound is inf (0 * inf would be nan).
     w = np.asarray(objective.cycle_weights(len(cycles)))
     n_clutches = np.array([len(c.representative.clutches) for c in space.classes])
