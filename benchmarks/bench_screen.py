@@ -4,12 +4,18 @@
     python benchmarks/bench_screen.py --pgs 3 --project       # 3-PG: space sizes and a projection
     python benchmarks/bench_screen.py --pgs 1 --either-mg-on-output --cluster   # on a LocalCluster
     python benchmarks/bench_screen.py --mode-phase            # CPU per distinct mode: old, cold, warm cache
+    python benchmarks/bench_screen.py --bound-phase --pgs 2 --links 1 --ratio 2 --clutches 4   # the class bounds
 
 ``--mode-phase`` times the mode phase alone on the distinct modes of
 ``make_screen_spec(2, layouts=(0, 1, 2, 3, 4))`` (466 modes) on ``--cycle``:
 the 0.2 computation (``reference_mode_summary``), the current one without a
 cache and with a cold cache (computed and saved), and a warm cache (read
 back); CPU seconds per mode (``time.process_time``) and the ratios.
+
+``--bound-phase`` builds the space's variant (modes from the mode cache) and
+times the plain class bounds over each class's modes and over its keys' rows
+(``bound.grouped_table``, what the screening does), checks they are equal,
+and times the transition bound of the first 256 classes by bound.
 """
 
 from __future__ import annotations
@@ -73,17 +79,55 @@ def mode_phase(cycle_name: str, layouts=(0, 1, 2, 3, 4), grid="default", soc_fin
             "new_bounds_old_from_below": bool(same), "load_average": os.getloadavg()}
 
 
+def bound_phase(spec, cycle_name: str) -> dict:
+    """CPU seconds of the class bounds over the modes and over the keys' rows, and of the transition bounds."""
+    import numpy as np
+
+    from hevpg_modes.components.params import load_powertrain
+    from hevpg_modes.design.objective import Objective
+    from hevpg_modes.design.screening.bound import class_bounds, grouped_table, transition_bounds
+    from hevpg_modes.design.screening.branch import prepare_variant
+    from hevpg_modes.design.screening.runner import Runner
+    from hevpg_modes.energy.dp.options import DPOptions
+
+    pt = load_powertrain()
+    soc0 = float(pt.initial_soc)
+    var, t_variant = _cpu(lambda: prepare_variant(spec, [load_cycle(cycle_name)], Objective(), DPOptions(), pt,
+                                                  Runner(None, False), None, 1, mode_cache="on"))
+    by_modes, t_modes = _cpu(lambda: class_bounds(var.table, var.class_modes, pt.battery, soc0, "sustain"))
+    row = {k: j for j, k in enumerate(var.key_modes)}
+    class_keys = [sorted({row[k] for k in c.keys}) for c in var.space.classes]
+    by_keys, t_keys = _cpu(lambda: class_bounds(grouped_table(var.table, list(var.key_modes.values())), class_keys,
+                                                pt.battery, soc0, "sustain"))
+    same = all(np.array_equal(getattr(by_modes, f), getattr(by_keys, f))
+               for f in ("followable", "unmet_steps", "lower_bound", "soc_infeasible"))
+    first = var.order[:256]
+    _, t_tight = _cpu(lambda: transition_bounds(var.table, [var.class_modes[i] for i in first], var.output_speeds,
+                                                var.transition_model))
+    return {"classes": len(var.class_modes), "distinct_modes": var.table.n_modes,
+            "keys_per_class": round(float(np.mean([len(k) for k in class_keys])), 2),
+            "modes_per_class": round(float(np.mean([len(m) for m in var.class_modes])), 2),
+            "variant_cpu_s": round(t_variant, 2), "bounds_over_modes_cpu_s": round(t_modes, 2),
+            "bounds_over_keys_cpu_s": round(t_keys, 2), "ratio": round(t_modes / max(t_keys, 1e-9), 2),
+            "same_bounds": bool(same), "transition_bound_ms_per_class": round(1e3 * t_tight / max(len(first), 1), 2),
+            "load_average": os.getloadavg()}
+
+
 def main() -> None:
     p = argparse.ArgumentParser()
     p.add_argument("--pgs", type=int, default=2)
     p.add_argument("--either-mg-on-output", action="store_true")
     p.add_argument("--mg2-on-output", action="store_true")
     p.add_argument("--clutches", type=int, default=3)
+    p.add_argument("--links", type=int, default=0)
+    p.add_argument("--ratio", default=None, help="ring-to-sun ratios, as hevpg screen --ratio")
     p.add_argument("--cycle", default="us06")
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--top", type=int, default=20)
     p.add_argument("--cluster", action="store_true", help="run on a dask LocalCluster of --workers workers")
     p.add_argument("--project", action="store_true", help="only build the space and project the run time")
+    p.add_argument("--bound-phase", action="store_true",
+                   help="time the class bounds over the modes and over the keys, and the transition bounds")
     p.add_argument("--mode-phase", action="store_true",
                    help="time the mode phase per distinct mode (0.2 path, cold and warm cache)")
     args = p.parse_args()
@@ -91,7 +135,10 @@ def main() -> None:
         print(json.dumps(mode_phase(args.cycle), indent=1))
         return
     spec = make_screen_spec(args.pgs, mg2_on_output=args.mg2_on_output, either_mg_on_output=args.either_mg_on_output,
-                            max_clutches=args.clutches)
+                            max_clutches=args.clutches, links=args.links, ratio=args.ratio)
+    if args.bound_phase:
+        print(json.dumps(bound_phase(spec, args.cycle), indent=1))
+        return
     t0 = time.perf_counter()
     if args.project:
         space = build_space(spec)

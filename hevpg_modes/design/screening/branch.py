@@ -219,6 +219,8 @@ class Variant:
         Classes whose bound already counts the transition costs.
     groups : numpy.ndarray of int
         The group of each class for ``top_per_group``: its number of clutches.
+    key_modes : dict
+        Column-space key -> the indices of its modes in :attr:`table`.
     """
 
     spec: ScreenSpec
@@ -237,6 +239,7 @@ class Variant:
     output_speeds: list = field(default_factory=list)
     tightened: np.ndarray | None = None
     groups: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    key_modes: dict = field(default_factory=dict)
 
     def needs_tightening(self, i: int) -> bool:
         """Class ``i``'s bound can still be tightened by the transition costs.
@@ -343,7 +346,7 @@ def prepare_variant(spec: ScreenSpec, cycles: Sequence[DriveCycle], objective: O
     model = TransitionCostModel.of(powertrain) if options.transition_costs == "physical" else None
     speeds = [step_demand(c, powertrain).output_speed_rad_s for c in cycles] if model is not None else []
     return Variant(spec, powertrain, space, table, class_modes, bounds, weighted_lb, order, task_args, store, done,
-                   w, model, speeds, np.zeros(len(space.classes), dtype=bool), n_clutches)
+                   w, model, speeds, np.zeros(len(space.classes), dtype=bool), n_clutches, key_modes)
 
 
 def _submit(variants, batch, runner, desc="DP") -> tuple[list, Pending | None]:
