@@ -199,7 +199,8 @@ def mark_certificates(rows: list[dict], top: int, top_per_group: int,
         0: no group certificates.
     floors : (float, dict), optional
         :func:`pruned_floors` of every class ranked (default: of ``rows``; the
-        merge passes those of the classes it did not keep as rows).
+        merge passes those of every class no part evaluated, most of them not
+        among its rows).
     """
     overall, by_count = pruned_floors(rows) if floors is None else floors
     n_ok = 0

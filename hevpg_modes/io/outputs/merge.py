@@ -55,9 +55,9 @@ KEEP_ROWS = MAX_ROWS_EMBEDDED
 #: Rows read from a part's CSV at a time (bounds the memory of the merge).
 CHUNK_ROWS = 200_000
 _PART_DIR = re.compile(r"^part-(\d+)-of-(\d+)$")
-#: Options every part must share (else they are parts of different runs).
 #: Per clutch count, the lowest bounds of unevaluated classes the merge keeps to re-check the certificates.
 _FLOOR_ROWS = 2000
+#: Options every part must share (else they are parts of different runs).
 _SHARED_KEYS = ("pgs", "max_clutches", "cycles", "weights", "soc_final", "dp_options", "objective")
 _TEXT_COLUMNS = {"class_id": str, "design": str, "members": str, "mode_types": str, "status": str,
                  "certificate": str}
