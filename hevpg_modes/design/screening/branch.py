@@ -491,17 +491,17 @@ def branch_and_bound(variants: Sequence[Variant], top: int, runner: Runner, n_ba
         Per variant: class index -> what ``admit`` returned (also the penalised pairs).
     """
     search = _Search(variants, top, n_batch, objective, floor, admit, top_per_group, floor_budget, prior_best)
-    # A window of n_batch DPs in flight, collected oldest first: each new pair is chosen (and its transition bound
+    # A window of DPs in flight, collected oldest first: each new pair is chosen (and its transition bound
     # computed, here) by the results collected so far while the workers run the others, so they do not wait for
-    # a batch's slowest DP, and the DPs run do not depend on which worker finishes first.
-    # n_batch is twice the workers: one more DP than the workers keeps them busy while the oldest is collected.
+    # a batch's slowest DP, and the DPs run do not depend on which worker finishes first.  n_batch is twice the
+    # workers: a window one wider than the workers keeps them busy while the oldest is collected.
     width = n_batch // 2 + 1
     window: deque = deque()
     in_flight = 0
     while True:
         while in_flight < width:
             # One pair past the results so far (and any the floor alone keeps, DP-ed whatever the results).
-            batch = search.next_batch(n_batch - 1)
+            batch = search.next_batch()
             if not batch:
                 break
             window.append((batch, _submit(variants, batch, runner)))
@@ -535,11 +535,13 @@ class _Search:
     def cutoffs(self, floor: float) -> _Cutoffs:
         return _Cutoffs(self.variants, self.best, self.best_of, self.top, self.top_per_group, floor, self.all_groups)
 
-    def next_batch(self, have: int = 0) -> list[tuple[int, int]]:
-        """The next pairs to DP, by increasing bound, past those the results so far prune (empty: none is left).
+    def next_batch(self) -> list[tuple[int, int]]:
+        """The next pair to DP by increasing bound, past those the results so far prune; then those the floor alone keeps.
 
-        ``have``: pairs already in the batch this one tops up.
+        The floor's pairs are DP-ed whatever the results, up to ``_FLOOR_BATCH * n_batch`` pairs in all; empty: none
+        is left.
         """
+        have = self.n_batch - 1  # counted as handed out already: one plain pair at a time
         variants, queue = self.variants, self.queue
         cutoff_of = self.cutoffs(self.floor)
         # What the certificates alone would DP: a pair past them is kept by the floor alone (and counted

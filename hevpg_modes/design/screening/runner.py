@@ -130,16 +130,20 @@ class Runner:
         -------
         list
         """
-        shared = self._bars.get(pending.desc)
+        return self._gather(pending, self._bars.get(pending.desc))
+
+    @staticmethod
+    def _gather(pending: Pending, bar: Any) -> list:
+        """The results of ``pending`` in order, each counted on ``bar`` (None: no bar)."""
         if pending.done is not None:
-            if shared is not None:
-                shared.update(len(pending.done))
+            if bar is not None:
+                bar.update(len(pending.done))
             return pending.done
         out = []
         for f in pending.futures:
             out.append(f.result())
-            if shared is not None:
-                shared.update()
+            if bar is not None:
+                bar.update()
         return out
 
     def map(self, fn: Callable[..., Any], tasks: Sequence[tuple], desc: str) -> list:
@@ -164,18 +168,13 @@ class Runner:
         shared = self._bars.get(desc)
         bar = shared if shared is not None else self.bar(len(tasks), desc)
         try:
-            if self.executor is None:
+            if self.executor is None:  # one task at a time, so the bar moves as they run
                 out = []
                 for t in tasks:
                     out.append(fn(*t))
                     bar.update()
                 return out
-            futures = [self.executor.submit(fn, *t) for t in tasks]
-            out = []
-            for f in futures:
-                out.append(f.result())
-                bar.update()
-            return out
+            return self._gather(self.submit(fn, tasks, desc), bar)
         finally:
             if shared is None:
                 bar.close()
