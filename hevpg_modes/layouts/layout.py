@@ -415,18 +415,22 @@ def check_layout_options(n_pgs: int, share: str, links: int) -> None:
 
 def relabel_layout(layout: Layout, pg_perm: Sequence[int]) -> Layout:
     """The layout with gear ``p`` renamed ``pg_perm[p]`` (roles kept)."""
-    n = layout.n_pgs
+    comps, links = _image(layout, _shaft_of(layout), pg_perm)
+    return Layout(layout.n_pgs, comps[0], comps[1], comps[2], comps[3], links)
 
-    def m(i: int) -> int:
-        return 3 * pg_perm[i // 3] + i % 3
 
-    links = tuple(sorted((min(m(a), m(b)), max(m(a), m(b))) for a, b in layout.links))
-    first = {}
-    for shaft in shaft_groups(links, n):
-        for i in shaft:
-            first[i] = shaft[0]
-    comps = [first[m(i)] for i in layout.components]
-    return Layout(n, comps[0], comps[1], comps[2], comps[3], links)
+def _shaft_of(layout: Layout) -> dict[int, tuple[int, ...]]:
+    """Node -> the nodes of its shaft (the permanent links joined)."""
+    return {i: shaft for shaft in shaft_groups(layout.links, layout.n_pgs) for i in shaft}
+
+
+def _image(layout: Layout, shaft_of: dict[int, tuple[int, ...]], pg_perm: Sequence[int]) -> tuple[tuple, tuple]:
+    """(components, links) of the relabelled layout: a relabelling maps each shaft onto a shaft, and a component
+    sits on its shaft's first (smallest) node, so the shafts are found once for every relabelling."""
+    node = [3 * pg_perm[i // 3] + i % 3 for i in range(3 * layout.n_pgs)]
+    comps = tuple(min(node[j] for j in shaft_of[i]) for i in layout.components)
+    links = tuple(sorted((min(node[a], node[b]), max(node[a], node[b])) for a, b in layout.links))
+    return comps, links
 
 
 def layout_encoding(layout: Layout) -> tuple:
@@ -444,20 +448,10 @@ def canonical_layout(layout: Layout) -> Layout:
     ----------
     layout : Layout
     """
-    # relabel_layout's images, with the shafts found once: a relabelling maps each shaft onto a shaft, and a
-    # component sits on its shaft's first (smallest) node.
-    n = layout.n_pgs
-    shaft_of = {i: shaft for shaft in shaft_groups(layout.links, n) for i in shaft}
-    best = None
-    for perm in permutations(range(n)):
-        node = [3 * perm[i // 3] + i % 3 for i in range(3 * n)]
-        comps = tuple(min(node[j] for j in shaft_of[i]) for i in layout.components)
-        links = tuple(sorted((min(node[a], node[b]), max(node[a], node[b])) for a, b in layout.links))
-        if best is None or (comps, links) < best:
-            best = (comps, links)
-    assert best is not None
-    comps, links = best
-    return Layout(n, comps[0], comps[1], comps[2], comps[3], links)
+    shaft_of = _shaft_of(layout)
+    # The smallest (components, links): the order of layout_encoding.
+    comps, links = min(_image(layout, shaft_of, p) for p in permutations(range(layout.n_pgs)))
+    return Layout(layout.n_pgs, comps[0], comps[1], comps[2], comps[3], links)
 
 
 def unique_layouts(n_pgs: int, share: str = "none", links: int = 0) -> list[Layout]:

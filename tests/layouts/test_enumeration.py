@@ -622,12 +622,22 @@ def test_cli_errors(capsys):
 
 @pytest.mark.parametrize("n_pgs, links", [(2, 1), (2, 2), (3, 2)])
 def test_the_canonical_layout_is_the_smallest_relabelled_image(n_pgs, links):
-    """canonical_layout finds the shafts once; it must equal the smallest of relabel_layout's images."""
+    """relabel_layout and canonical_layout find the shafts once; they must agree with relabelling written out."""
     from itertools import permutations
+
+    def relabelled(layout, perm):  # the relabelling written out: the shafts found again on the new links
+        def m(i):
+            return 3 * perm[i // 3] + i % 3
+
+        new_links = tuple(sorted((min(m(a), m(b)), max(m(a), m(b))) for a, b in layout.links))
+        first = {i: shaft[0] for shaft in lay.shaft_groups(new_links, n_pgs) for i in shaft}
+        comps = [first[m(i)] for i in layout.components]
+        return lay.Layout(n_pgs, *comps, new_links)
 
     layouts = lay.labelled_layouts(n_pgs, "none", links)[::7]
     for layout in layouts:
-        images = [lay.relabel_layout(layout, p) for p in permutations(range(n_pgs))]
+        images = [relabelled(layout, p) for p in permutations(range(n_pgs))]
+        assert [lay.relabel_layout(layout, p) for p in permutations(range(n_pgs))] == images
         assert lay.canonical_layout(layout) == min(images, key=lay.layout_encoding)
 
 
