@@ -317,8 +317,9 @@ def run(args: argparse.Namespace) -> int:
     return _run_screen(args)
 
 
-def _prior(args: argparse.Namespace, part: dict, options, objective) -> dict[str, float]:
-    """The other finished parts' DP results (:func:`finished_part_values`), each part used or skipped said on stderr."""
+def _prior(args: argparse.Namespace, part: dict, options, objective) -> tuple[dict[str, float], list[int]]:
+    """The other finished parts' DP results and the parts used (:func:`finished_part_values`), each part used or
+    skipped said on stderr."""
     reference = {"part": part, "dp_options": options.to_dict(), "objective": objective.to_dict(),
                  "cycles": [c.name for c in load_cycles(args.cycle or [DEFAULT_CYCLE])]}
     values, used, skipped = finished_part_values(Path(args.out).parent, part["index"], part["count"], reference)
@@ -327,8 +328,7 @@ def _prior(args: argparse.Namespace, part: dict, options, objective) -> dict[str
     if used:
         log(f"prior: the top rows of {len(used)} finished part(s) of this run prune this part too "
             f"(docs/screening.md, 'Spaces in parts')")
-    part["prior_parts"] = used
-    return values
+    return values, used
 
 
 @locks_output
@@ -360,7 +360,9 @@ def _run_screen(args: argparse.Namespace) -> int:
     if args.clear_mode_cache and cache_dir is not None:
         log(f"mode cache: removed {clear_mode_cache(cache_dir)} files")
     options, objective = dp_options_from_args(args), _objective(args)
-    prior = _prior(args, part, options, objective) if part is not None else None
+    prior = None
+    if part is not None:
+        prior, part["prior_parts"] = _prior(args, part, options, objective)
     client = _client(args.scheduler) if args.scheduler else None
     # One run per --out folder (a lock), and SIGTERM/SIGINT stop the workers too: the
     # folder then keeps every evaluated class, and the same command resumes.

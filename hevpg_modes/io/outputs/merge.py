@@ -59,6 +59,8 @@ _PART_DIR = re.compile(r"^part-(\d+)-of-(\d+)$")
 _FLOOR_ROWS = 2000
 #: Options every part must share (else they are parts of different runs).
 _SHARED_KEYS = ("pgs", "max_clutches", "cycles", "weights", "soc_final", "dp_options", "objective")
+#: Keys of each part's ``part`` object every part must share.
+_PART_KEYS = ("space", "top", "top_per_group", "layouts_of_space")
 _TEXT_COLUMNS = {"class_id": str, "design": str, "members": str, "mode_types": str, "status": str,
                  "certificate": str}
 
@@ -171,9 +173,8 @@ def finished_part_values(folder: str | os.PathLike[str], index: int, count: int,
         except InputFileError as exc:
             skipped.append(f"part {j}: {exc}")
             continue
-        differ = [key for key in ("cycles", "dp_options", "objective") if summary.get(key) != reference.get(key)]
-        differ += [f"part.{key}" for key in ("space", "top", "top_per_group", "layouts_of_space")
-                   if summary["part"].get(key) != reference["part"].get(key)]
+        differ = [("part." if in_part else "") + key
+                  for key, _, _, in_part in _differences(summary, reference, ("cycles", "dp_options", "objective"))]
         rows = summary.get("rows") or []
         if differ:
             skipped.append(f"part {j}: another run ({', '.join(differ)} differ)")
@@ -202,15 +203,21 @@ def _check_same(summaries: Mapping[int, dict]) -> dict:
     first_index = min(summaries)
     first = summaries[first_index]
     for i, s in summaries.items():
-        for key in _SHARED_KEYS:
-            if s.get(key) != first.get(key):
-                raise InputFileError(f"part {i} and part {first_index} differ in {key} ({s.get(key)!r} vs "
-                                     f"{first.get(key)!r}): they are parts of different runs")
-        for key in ("space", "top", "top_per_group", "layouts_of_space"):
-            if s["part"].get(key) != first["part"].get(key):
+        for key, mine, theirs, in_part in _differences(s, first, _SHARED_KEYS)[:1]:
+            if in_part:
                 raise InputFileError(f"part {i} and part {first_index} differ in {key}: they are parts of "
                                      "different runs (the same command with another --part gives a part)")
+            raise InputFileError(f"part {i} and part {first_index} differ in {key} ({mine!r} vs "
+                                 f"{theirs!r}): they are parts of different runs")
     return first
+
+
+def _differences(summary: Mapping[str, Any], other: Mapping[str, Any],
+                 keys: Sequence[str]) -> list[tuple[str, Any, Any, bool]]:
+    """(key, this value, the other's, in ``part``) of each of ``keys`` and :data:`_PART_KEYS` the two differ in."""
+    out = [(key, summary.get(key), other.get(key), False) for key in keys if summary.get(key) != other.get(key)]
+    mine, theirs = summary.get("part") or {}, other.get("part") or {}
+    return out + [(key, mine.get(key), theirs.get(key), True) for key in _PART_KEYS if mine.get(key) != theirs.get(key)]
 
 
 def _chunks(path: Path) -> Iterator[pd.DataFrame]:
