@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import gzip
 import shutil
 
+import pandas as pd
 import pytest
 
 from hevpg_modes.cycles.drive_cycle import DriveCycle, load_cycle
@@ -121,6 +123,27 @@ def test_a_damaged_part_csv_is_one_error(runs, tmp_path):
     lines[1] = "not-hex" + lines[1][lines[1].index(","):]
     path.write_text("\n".join(lines) + "\n")
     with pytest.raises(InputFileError, match="class_id that is not the 16 hex digits"):
+        merge_parts(folder)
+
+
+def test_gzipped_part_csvs_merge_to_the_same_ranking(runs, tmp_path):
+    """``gzip DIR/part-*/screen.csv`` saves disk (a 3-PG part: 410 MB -> 53 MB) and changes nothing merged."""
+    _, root, _ = runs
+    folder = tmp_path / "gzipped"
+    shutil.copytree(root, folder)
+    for i in (1, 3):
+        path = folder / part_folder_name(i, 3) / "screen.csv"
+        with path.open("rb") as src, gzip.open(path.with_suffix(".csv.gz"), "wb") as dst:
+            shutil.copyfileobj(src, dst)
+        path.unlink()
+    plain, packed = merge_parts(root), merge_parts(folder)
+    assert packed.parts["complete"]
+    pd.testing.assert_frame_equal(packed.frame, plain.frame)
+    assert packed.summary["rows"] == plain.summary["rows"]
+    # A truncated gzip file is one error naming the file, not a traceback.
+    path = folder / part_folder_name(1, 3) / "screen.csv.gz"
+    path.write_bytes(path.read_bytes()[:200])
+    with pytest.raises(InputFileError, match="screen.csv.gz' is not a screening CSV"):
         merge_parts(folder)
 
 

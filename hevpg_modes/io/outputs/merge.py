@@ -22,7 +22,9 @@ result is the same in both parts.
 What the merged folder keeps (a whole 3-PG CSV would be gigabytes): every
 DP-evaluated class and the ``keep`` best-ranked others (the lowest bounds
 first), so the report re-checks the certificate from the CSV; every class
-is in its part's own ``screen.csv``.
+is in its part's own ``screen.csv``.  A finished part's ``screen.csv`` may be
+gzipped (``gzip DIR/part-*/screen.csv``): the merge reads ``screen.csv.gz``
+as well, a 3-PG part's 410 MB CSV in 53 MB.
 """
 
 from __future__ import annotations
@@ -48,12 +50,14 @@ from hevpg_modes.gears.topology import load_topology
 from hevpg_modes.io.outputs.report import MAX_ROWS_EMBEDDED, write_report
 from hevpg_modes.io.schemas import stamped
 
-__all__ = ["KEEP_ROWS", "part_folder_name", "MergedScreen", "merge_parts", "write_merged", "finished_part_values"]
+__all__ = ["KEEP_ROWS", "PART_CSV_NAMES", "part_folder_name", "MergedScreen", "merge_parts", "write_merged", "finished_part_values"]
 
 #: Rows of the merged CSV besides the evaluated classes: as many as the report embeds.
 KEEP_ROWS = MAX_ROWS_EMBEDDED
 #: Rows read from a part's CSV at a time (bounds the memory of the merge).
 CHUNK_ROWS = 200_000
+#: A part's CSV as ``hevpg screen`` writes it, or gzipped to save disk (pandas reads both unchanged).
+PART_CSV_NAMES = ("screen.csv", "screen.csv.gz")
 _PART_DIR = re.compile(r"^part-(\d+)-of-(\d+)$")
 #: Per clutch count, the lowest bounds of unevaluated classes the merge keeps to re-check the certificates.
 _FLOOR_ROWS = 2000
@@ -220,6 +224,14 @@ def _differences(summary: Mapping[str, Any], other: Mapping[str, Any],
     return out + [(key, mine.get(key), theirs.get(key), True) for key in _PART_KEYS if mine.get(key) != theirs.get(key)]
 
 
+def _part_csv(folder: Path) -> Path | None:
+    """A part's ``screen.csv``, or its gzip-compressed ``screen.csv.gz`` (a 3-PG part's CSV: 410 MB, 53 MB gzipped)."""
+    for name in PART_CSV_NAMES:
+        if (folder / name).is_file():
+            return folder / name
+    return None
+
+
 def _chunks(path: Path) -> Iterator[pd.DataFrame]:
     """A part's CSV in chunks, ``evaluated`` as bool and the text columns as text."""
     try:
@@ -227,7 +239,8 @@ def _chunks(path: Path) -> Iterator[pd.DataFrame]:
         for chunk in reader:
             chunk["evaluated"] = chunk["evaluated"].astype(str) == "True"
             yield chunk
-    except (pd.errors.ParserError, KeyError, ValueError) as exc:
+    except (pd.errors.ParserError, KeyError, ValueError, OSError, EOFError) as exc:
+        # OSError and EOFError: a damaged or truncated screen.csv.gz.
         raise InputFileError(f"{str(path)!r} is not a screening CSV: {exc}") from None
 
 
@@ -432,7 +445,8 @@ def merge_parts(folder: str | os.PathLike[str], keep: int = KEEP_ROWS,
     """
     root = Path(folder)
     count, found = _part_folders(root)
-    finished = {i: p for i, p in found.items() if (p / "screen.json").is_file() and (p / "screen.csv").is_file()}
+    csvs = {i: csv for i, p in found.items() if (csv := _part_csv(p)) is not None}
+    finished = {i: p for i, p in found.items() if (p / "screen.json").is_file() and i in csvs}
     if not finished:
         raise InputFileError(f"{str(root)!r}: no part has finished yet (none has screen.json and screen.csv)")
     summaries = {i: _read_summary(p / "screen.json", i, count) for i, p in finished.items()}
@@ -444,7 +458,7 @@ def merge_parts(folder: str | os.PathLike[str], keep: int = KEEP_ROWS,
     collector = _Collector(keep, max(values) if values else -np.inf)
     for n, i in enumerate(sorted(finished), 1):
         n_rows = 0
-        for chunk in _chunks(finished[i] / "screen.csv"):
+        for chunk in _chunks(csvs[i]):
             collector.add(chunk)
             n_rows += len(chunk)
         if log is not None:
