@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 from pathlib import Path
 
 from hevpg_modes.base.run_control import stop_on_signals
@@ -29,7 +30,7 @@ from hevpg_modes.design.screening.run import SCREEN_SOC_FINAL_OPTIONS, load_cycl
 from hevpg_modes.design.screening.space import space_part
 from hevpg_modes.design.sizing import size_screen, variant_grid
 from hevpg_modes.errors import DPOptionError, OptionError
-from hevpg_modes.io.outputs.merge import finished_part_values, part_folder_name
+from hevpg_modes.io.outputs.merge import finished_part_values, finished_parts, part_folder_name
 from hevpg_modes.io.outputs.screening import write_screen, write_sizing
 from hevpg_modes.io.schemas import stamped
 
@@ -331,9 +332,23 @@ def _prior(args: argparse.Namespace, part: dict, options, objective) -> tuple[di
     return values, used
 
 
+def _part_progress(part: dict, root: Path, wall_s: float) -> str:
+    """The line after a part: its layouts, the parts finished so far and, at this part's wall time, the time left."""
+    count = part["count"]
+    left = count - len(finished_parts(root, count))
+    text = (f"part {part['index']} of {count}: {part['layouts']:,} of {part['layouts_of_space']:,} layouts; "
+            f"{count - left} of {count} parts finished in {root}")
+    if left:
+        return (text + f"; at this part's {wall_s / 60:.1f} min, the {left} left take about "
+                f"{left * wall_s / 3600:.1f} h one after another; when every part has run, hevpg merge-parts "
+                f"{root} ranks the whole space")
+    return text + f": hevpg merge-parts {root} ranks the whole space"
+
+
 @locks_output
 def _run_screen(args: argparse.Namespace) -> int:
     """``hevpg screen`` inside its locked ``--out``."""
+    t0 = time.perf_counter()
 
     check_positive(args.workers, "--workers")
     check_positive(args.top, "--top", allow_none=False)
@@ -384,8 +399,7 @@ def _run_screen(args: argparse.Namespace) -> int:
         written = write_screen(res, args.out)
         log(f"wrote {len(written)} files to {args.out}")
     if part is not None:
-        log(f"part {part['index']} of {part['count']}: {part['layouts']:,} of {part['layouts_of_space']:,} layouts; "
-            f"when every part has run, hevpg merge-parts {Path(args.out).parent} ranks the whole space")
+        log(_part_progress(part, Path(args.out).parent, time.perf_counter() - t0))
     if args.json:
         # details: the saving columns, mode types, presets and ties the table shows
         print_json(stamped("screen", res.to_json(details=True)))

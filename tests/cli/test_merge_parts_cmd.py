@@ -31,11 +31,17 @@ def test_parts_then_merge_print_the_whole_ranking(short_csv, tmp_path, capsys):
     out = tmp_path / "run"
     whole = tmp_path / "whole"
     assert main(SCREEN + ["--cycle", str(short_csv), "--out", str(whole)]) == 0
+    capsys.readouterr()
+    errs = []
     for i in (1, 2):
         assert main(SCREEN + ["--cycle", str(short_csv), "--part", f"{i}/2", "--out", str(out)]) == 0
+        errs.append(capsys.readouterr().err)
     assert sorted(p.name for p in out.iterdir() if p.is_dir()) == ["part-1-of-2", "part-2-of-2"]
+    # Each part says how many have finished and, at its own pace, how long the rest take.
+    assert f"1 of 2 parts finished in {out}; at this part's " in errs[0] and "the 1 left take about" in errs[0]
+    assert f"2 of 2 parts finished in {out}: hevpg merge-parts {out} ranks the whole space" in errs[1]
     # Part 2 pruned against part 1's results too, and said so.
-    assert "prior: the top rows of 1 finished part(s) of this run prune this part too" in capsys.readouterr().err
+    assert "prior: the top rows of 1 finished part(s) of this run prune this part too" in errs[1]
     summary = json.loads((out / "part-2-of-2" / "screen.json").read_text())
     assert summary["part"]["prior_parts"] == [1] and all("class_id" in r for r in summary["rows"])
     assert main(["merge-parts", str(out), "--no-plots"]) == 0

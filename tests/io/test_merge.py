@@ -12,7 +12,7 @@ from hevpg_modes.cycles.drive_cycle import DriveCycle, load_cycle
 from hevpg_modes.design.screening import build_space, make_screen_spec, screen
 from hevpg_modes.design.screening.space import space_part
 from hevpg_modes.errors import EnumerationError, InputFileError
-from hevpg_modes.io.outputs.merge import merge_parts, part_folder_name, write_merged
+from hevpg_modes.io.outputs.merge import finished_parts, merge_parts, part_folder_name, write_merged
 from hevpg_modes.io.outputs.report import certificate, read_screen_folder
 from hevpg_modes.io.outputs.screening import write_screen
 
@@ -93,6 +93,7 @@ def test_a_missing_part_is_named_and_the_certificate_covers_the_others_only(runs
     folder = tmp_path / "partial"
     shutil.copytree(root, folder)
     (folder / part_folder_name(2, 3) / "screen.json").unlink()
+    assert finished_parts(folder, 3) == [1, 3]
     merged = merge_parts(folder)
     assert merged.parts["missing"] == [2] and merged.parts["unfinished"] == [2]
     assert not merged.parts["complete"]
@@ -137,7 +138,8 @@ def test_gzipped_part_csvs_merge_to_the_same_ranking(runs, tmp_path):
             shutil.copyfileobj(src, dst)
         path.unlink()
     plain, packed = merge_parts(root), merge_parts(folder)
-    assert packed.parts["complete"]
+    assert packed.parts["complete"] and finished_parts(folder, 3) == [1, 2, 3]
+    assert finished_parts(folder, 4) == [] and finished_parts(tmp_path / "none", 3) == []
     pd.testing.assert_frame_equal(packed.frame, plain.frame)
     assert packed.summary["rows"] == plain.summary["rows"]
     # A truncated gzip file is one error naming the file, not a traceback.

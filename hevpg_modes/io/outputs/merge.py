@@ -50,7 +50,8 @@ from hevpg_modes.gears.topology import load_topology
 from hevpg_modes.io.outputs.report import MAX_ROWS_EMBEDDED, write_report
 from hevpg_modes.io.schemas import stamped
 
-__all__ = ["KEEP_ROWS", "PART_CSV_NAMES", "part_folder_name", "MergedScreen", "merge_parts", "write_merged", "finished_part_values"]
+__all__ = ["KEEP_ROWS", "PART_CSV_NAMES", "part_folder_name", "MergedScreen", "merge_parts", "write_merged", "finished_part_values",
+           "finished_parts"]
 
 #: Rows of the merged CSV besides the evaluated classes: as many as the report embeds.
 KEEP_ROWS = MAX_ROWS_EMBEDDED
@@ -128,6 +129,33 @@ def _part_folders(folder: Path) -> tuple[int, dict[int, Path]]:
     if bad:
         raise InputFileError(f"{str(folder)!r}: part {bad[0]} of {count} is not a part (1 to {count})")
     return count, found
+
+
+def finished_parts(folder: str | os.PathLike[str], count: int) -> list[int]:
+    """The parts of a split into ``count`` that have finished in ``folder`` (their ``screen.json`` and CSV written).
+
+    Parameters
+    ----------
+    folder : path-like
+        The ``--out`` of ``hevpg screen --part I/N``.
+    count : int
+        N.
+
+    Returns
+    -------
+    list of int
+        The finished parts' indices, ascending (empty when ``folder`` holds none).
+    """
+    root = Path(folder)
+    if not root.is_dir():
+        return []
+    done = []
+    for sub in sorted(root.iterdir()):
+        m = _PART_DIR.match(sub.name)
+        if (m and int(m.group(2)) == count and sub.is_dir() and (sub / "screen.json").is_file()
+                and _part_csv(sub) is not None):
+            done.append(int(m.group(1)))
+    return sorted(done)
 
 
 def finished_part_values(folder: str | os.PathLike[str], index: int, count: int,
