@@ -92,3 +92,38 @@ def test_all_ratio_orders_add_every_gear_order_of_each_layout():
 def test_bad_specs_are_refused(kwargs, match):
     with pytest.raises(EnumerationError, match=match):
         make_screen_spec(1, mg2_on_output=True, **kwargs)
+
+
+def test_idle_gears_found_once_per_state_equal_those_found_per_design():
+    """``gear_idle`` keeps each state's key without a gear across the layout's designs: the same counts as
+    the keys without each gear computed for every design on its own."""
+    from itertools import combinations
+
+    from hevpg_modes.design.screening.space import _element_rows, _LayoutStates
+    from hevpg_modes.gears.state_keys import column_space_key
+
+    spec = make_screen_spec(2, links=1, ratio=2, max_clutches=3, layouts=(0, 5, 11))
+    built = build_space(spec)
+    by_name = {d.name: d.idle_gears for c in built.classes for d in c.members}
+    assert any(by_name.values()) and not all(by_name.values())  # both kinds occur
+    for layout in space_layouts(spec):
+        for cls in built.classes:
+            for d in cls.members:
+                if d.layout != layout:
+                    continue
+                fresh = _LayoutStates(spec, layout)
+                subset = tuple(fresh.cands.index(c) for c in d.clutches)
+                comps = tuple(fresh.shaft_of[c] if c in d.detached else c for c in layout.components)
+                useful, keys = [], set()
+                for r in range(len(subset) + 1):
+                    for sub in combinations(subset, r):
+                        labels = fresh.partition(sub)
+                        key, _ = fresh.state(labels, comps)
+                        if key is not None and key not in keys:
+                            keys.add(key)
+                            useful.append((labels, comps, key))
+                # Gear p is idle when dropping it changes the key of none of the useful states.
+                idle = sum(all(column_space_key(tuple(_element_rows(labels, spec.enumeration.ratios, layout.n_pgs,
+                                                                     p)[c] for c in comps)) == key
+                               for labels, comps, key in useful) for p in range(layout.n_pgs))
+                assert idle == by_name[d.name]

@@ -163,6 +163,7 @@ class _LayoutStates:
         self.part = {(): base}
         self.inertias = component_inertias(spec.enumeration.final_drive)
         self.key_of: dict = {}
+        self.dropped_key: dict = {}  # (labels, comps, gear) -> column key of the state without that gear
 
     def partition(self, subset: tuple) -> tuple:
         p = self.part.get(subset)
@@ -189,8 +190,12 @@ class _LayoutStates:
     def gear_idle(self, p: int, useful: list) -> bool:
         """Gear ``p`` changes the component kinematics of none of the useful states."""
         for labels, comps, key in useful:
-            rows = _element_rows(labels, self.spec.enumeration.ratios, self.n, p)
-            if column_space_key(tuple(rows[c] for c in comps)) != key:
+            # The designs of a layout share most of their states: each state's key without gear p is found once.
+            dropped = self.dropped_key.get((labels, comps, p))
+            if dropped is None:
+                rows = _element_rows(labels, self.spec.enumeration.ratios, self.n, p)
+                dropped = self.dropped_key[(labels, comps, p)] = column_space_key(tuple(rows[c] for c in comps))
+            if dropped != key:
                 return False
         return True
 
