@@ -1,5 +1,6 @@
 """The persistent per-mode cache (design.screening.mode_store): keys, reuse, damaged files, clearing."""
 
+import pickle
 import warnings
 from dataclasses import replace as dc_replace
 from types import SimpleNamespace
@@ -203,3 +204,65 @@ def test_repeated_steps_summarised_once_give_each_step_its_own_values(powertrain
     given = mode_summary(mode, pt, twice, grid, cap, mus, distinct=distinct_demands(twice))
     np.testing.assert_array_equal(given.lagrangian, got.lagrangian)
     np.testing.assert_array_equal(given.min_speed, got.min_speed)
+
+
+@pytest.fixture
+def keys_computed(monkeypatch):
+    """Count the column-space keys whose modes the exact algebra derives (the key cache's misses)."""
+    import hevpg_modes.design.screening.branch as branch
+
+    calls = []
+    real = branch.key_relations
+
+    def counting(keys, *a, **kw):
+        calls.extend(keys)
+        return real(keys, *a, **kw)
+
+    monkeypatch.setattr(branch, "key_relations", counting)
+    return calls
+
+
+def test_a_second_screen_derives_no_key_and_ranks_the_same(tmp_path, cycle, keys_computed):
+    spec = make_screen_spec(SPEC["n_pgs"], layouts=SPEC["layouts"], max_clutches=SPEC["max_clutches"])
+    plain = screen(spec, [cycle], top=2, presets=False, mode_cache="off")
+    n_keys = len(keys_computed)
+    assert n_keys == len(set(keys_computed)) > 0
+    first = screen(spec, [cycle], top=2, presets=False, mode_cache=tmp_path)
+    assert len(keys_computed) == 2 * n_keys and list(tmp_path.glob("keys-*/*.pkl"))
+    lines = []
+    second = screen(spec, [cycle], top=3, presets=False, mode_cache=tmp_path, log=lines.append)
+    assert len(keys_computed) == 2 * n_keys  # every key's modes read back
+    assert f"keys: {n_keys:,} of {n_keys:,} column-space keys' modes from the mode cache" in lines
+    assert _ranking(first) == _ranking(plain) and _ranking(second)[:2] == _ranking(first)[:2]
+    # A wider space derives only its new keys.
+    wider = make_screen_spec(SPEC["n_pgs"], layouts=SPEC["layouts"] + (3,), max_clutches=SPEC["max_clutches"])
+    screen(wider, [cycle], top=2, presets=False, mode_cache=tmp_path)
+    assert 0 < len(keys_computed) - 2 * n_keys < len(set(keys_computed))
+    assert clear_mode_cache(tmp_path) > 0 and not list(tmp_path.glob("keys-*"))
+
+
+def test_the_key_store_round_trips_and_its_context_follows_its_inputs(tmp_path, monkeypatch):
+    from fractions import Fraction
+
+    from hevpg_modes.design.screening.modes_cache import key_relations
+
+    inertias = (Fraction(1), Fraction(2), Fraction(3), Fraction(4))
+    keys = [((1, -20, -8, -2),), ((0, 1, 0, 0), (0, 0, 1, 0))]
+    rows, modes = key_relations(keys, inertias, 2)
+    store = ms.KeyStore(tmp_path, inertias, 2)
+    assert store.load(keys) == {}
+    store.save(keys, rows, modes)
+    back = ms.KeyStore(tmp_path, inertias, 2).load(keys + [((0, 0, 0, 1),)])
+    assert set(back) == set(keys) and store.computed == 2
+    for k, r in zip(keys, rows):
+        assert back[k][0] == r
+        assert all(pickle.dumps(back[k][1][rk]) == pickle.dumps(modes[rk]) for rk, _, _ in r)
+    assert ms.KeyStore(tmp_path, inertias, 1).dir != store.dir  # another max_dof
+    assert ms.KeyStore(tmp_path, inertias[:3] + (Fraction(5),), 2).dir != store.dir  # other inertias
+    monkeypatch.setattr(ms, "_KEY_CODE_MODULES", ms._KEY_CODE_MODULES[:-1])  # other code
+    assert ms.KeyStore(tmp_path, inertias, 2).dir != store.dir
+    monkeypatch.undo()
+    path = next(store.dir.glob("*.pkl"))
+    path.write_bytes(path.read_bytes()[:30])
+    with pytest.warns(RuntimeWarning, match="mode cache: ignoring unreadable"):
+        assert ms.KeyStore(tmp_path, inertias, 2).load(keys) == {}

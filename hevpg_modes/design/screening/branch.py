@@ -40,7 +40,7 @@ from hevpg_modes.design.screening.bound import (
     mode_table,
     transition_bounds,
 )
-from hevpg_modes.design.screening.mode_store import ModeStore, open_mode_store, summarise_and_store
+from hevpg_modes.design.screening.mode_store import KeyStore, ModeStore, open_mode_store, summarise_and_store
 from hevpg_modes.design.screening.modes_cache import key_relations, mode_cost
 from hevpg_modes.design.screening.runner import Pending, Runner
 from hevpg_modes.design.screening.space import DesignSpace, ScreenSpec, build_space
@@ -139,17 +139,12 @@ def _summaries(space, cycles, grid, soc_final, powertrain, runner, store, n_work
             for rk, _on, _mt, s in rows:
                 shared.setdefault(rk, s)
         return per_key
-    chunks = [keys[i:i + key_chunk] for i in range(0, len(keys), key_chunk)]
-    rel = runner.map(key_relations, [(ch, inertias, e.max_dof) for ch in chunks], f"keys{label}")
+    rows_of, found = _key_modes(keys, inertias, e.max_dof, runner, label, key_chunk,
+                                KeyStore(mode_store.root, inertias, e.max_dof) if mode_store is not None else None)
     # Before any summary is computed or read: the space and the summaries of all its modes must fit.
-    check_screen_modes_size(space.n_designs, len({rk for _, found in rel for rk in found}),
-                            sum(c.n_steps for c in cycles),
+    check_screen_modes_size(space.n_designs, len(found), sum(c.n_steps for c in cycles),
                             f"{e.n_pgs} PG(s), {e.links} link(s), at most {space.spec.max_clutches} clutches")
-    modes: dict = {}
-    for _, found in rel:
-        for rk, m in found.items():
-            if rk not in shared:
-                modes.setdefault(rk, m)
+    modes = {rk: m for rk, m in found.items() if rk not in shared}
     if mode_store is not None and modes:
         cached = mode_store.load(modes)
         shared.update(cached)
@@ -160,14 +155,34 @@ def _summaries(space, cycles, grid, soc_final, powertrain, runner, store, n_work
         shared.update(zip(ch, res))
     if mode_store is not None:
         mode_store.evaluated += len(modes)
-    per_key = {k: [(rk, on, mt, shared[rk]) for rk, on, mt in rows]
-               for ch, (per, _) in zip(chunks, rel) for k, rows in zip(ch, per)}
+    per_key = {k: [(rk, on, mt, shared[rk]) for rk, on, mt in rows_of[k]] for k in keys}
     if store is not None:
         # With the mode cache on, the summaries are in it already: the checkpoint keeps the keys'
         # modes only (a 3-PG part's summaries are 4.6 GB, and every part would hold its own copy).
         store.save_modes(per_key if mode_store is None else
                          {k: [(rk, on, mt, None) for rk, on, mt, _ in rows] for k, rows in per_key.items()})
     return per_key
+
+
+def _key_modes(keys, inertias, max_dof, runner, label, key_chunk, key_store) -> tuple[dict, dict]:
+    """(key -> its ``(relation key, engine_on, mode_type)`` rows, relation key -> mode): from the key cache
+    where it has them, the others by the exact algebra on the runner (and saved to the cache)."""
+    known = key_store.load(keys) if key_store is not None else {}
+    if known:
+        runner.note(f"keys: {len(known):,} of {len(keys):,} column-space keys' modes from the mode cache")
+    todo = [k for k in keys if k not in known]
+    chunks = [todo[i:i + key_chunk] for i in range(0, len(todo), key_chunk)]
+    rel = runner.map(key_relations, [(ch, inertias, max_dof) for ch in chunks], f"keys{label}") if chunks else []
+    rows_of = {k: rows for k, (rows, _) in known.items()}
+    found: dict = {}
+    for _, (_, ms) in known.items():
+        found.update(ms)
+    for ch, (per, ms) in zip(chunks, rel):
+        rows_of.update(zip(ch, per))
+        found.update(ms)
+    if key_store is not None:
+        key_store.save(todo, [rows_of[k] for k in todo], found)
+    return rows_of, found
 
 
 def _stored_summaries(per_key: dict | None, mode_store) -> dict | None:

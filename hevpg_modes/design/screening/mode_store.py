@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import importlib.util
 import os
 import pickle
 import shutil
@@ -36,9 +37,11 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
+import sympy
 
 from hevpg_modes.base.run_control import atomic_write
 from hevpg_modes.design.screening.modes_cache import ModeSummary, summarise_modes, summary_inputs
+from hevpg_modes.energy.operating_modes import OperatingMode
 
 if TYPE_CHECKING:  # the types only
     from hevpg_modes.components.params import Powertrain
@@ -46,12 +49,18 @@ if TYPE_CHECKING:  # the types only
     from hevpg_modes.energy.control_grid import ControlGrid
     from hevpg_modes.energy.operating_modes import OperatingMode, StepDemand
 
-__all__ = ["SUMMARY_FORMAT", "CACHE_ENV", "ModeStore", "default_cache_dir", "clear_mode_cache", "resolve_mode_cache", "open_mode_store",
-           "summarise_and_store"]
+__all__ = ["SUMMARY_FORMAT", "KEY_FORMAT", "CACHE_ENV", "ModeStore", "KeyStore", "default_cache_dir", "clear_mode_cache",
+           "resolve_mode_cache", "open_mode_store", "summarise_and_store"]
 
 #: Version of what a stored summary holds and how it is computed; a change of either bumps it
 #: (the old files are then never read: they are in another context folder).
 SUMMARY_FORMAT = 2
+#: Version of what a stored key's modes hold; the context also hashes the code that computes them (:class:`KeyStore`).
+KEY_FORMAT = 1
+#: The modules whose code makes a key's modes: a change in any of them starts a new key context.
+_KEY_CODE_MODULES = ("hevpg_modes.gears.classify", "hevpg_modes.gears.state_keys", "hevpg_modes.gears.exact_linalg",
+                     "hevpg_modes.gears.mode_types", "hevpg_modes.energy.operating_modes",
+                     "hevpg_modes.design.screening.modes_cache")
 #: Environment variable naming the cache root (the store is its ``modes`` folder).
 CACHE_ENV = "HEVPG_CACHE_DIR"
 _SUFFIX = ".pkl"
@@ -94,10 +103,10 @@ def resolve_mode_cache(setting: str | os.PathLike[str] | None) -> Path | None:
 
 
 def clear_mode_cache(root: str | os.PathLike[str] | None = None) -> int:
-    """Delete every stored summary under ``root`` (default: :func:`default_cache_dir`).
+    """Delete every stored summary and key's modes under ``root`` (default: :func:`default_cache_dir`).
 
-    Only the context folders the store writes (``ctx-*``) are removed, so a
-    wrongly given folder loses nothing else.
+    Only the context folders the stores write (``ctx-*``, ``keys-*``) are
+    removed, so a wrongly given folder loses nothing else.
 
     Parameters
     ----------
@@ -111,7 +120,7 @@ def clear_mode_cache(root: str | os.PathLike[str] | None = None) -> int:
     base = default_cache_dir() if root is None else Path(root)
     n = 0
     if base.is_dir():
-        for ctx in base.glob("ctx-*"):
+        for ctx in [*base.glob("ctx-*"), *base.glob("keys-*")]:
             if ctx.is_dir():
                 n += sum(1 for _ in ctx.glob(f"*{_SUFFIX}"))
                 shutil.rmtree(ctx, ignore_errors=True)
@@ -172,6 +181,21 @@ def _valid(rec, n: int, n_mu: int) -> bool:
     return ok and (ratio is None or (isinstance(ratio, np.ndarray) and ratio.shape == (3,)))
 
 
+def _read_pickle(path: Path, what: str) -> dict:
+    """A cache file's dict (``{}`` with a warning when it cannot be read: what it held is computed again)."""
+    fmt = SUMMARY_FORMAT if what == "mode-summary" else KEY_FORMAT
+    try:
+        with open(path, "rb") as fh:
+            data = pickle.load(fh)
+        if not (isinstance(data, dict) and data.get("format") == fmt):
+            raise ValueError(f"not a {what} file of this format")
+        return data
+    except Exception as exc:  # noqa: BLE001 - any unreadable file is skipped, its contents recomputed
+        warnings.warn(f"mode cache: ignoring unreadable {path} ({type(exc).__name__}: {exc}); its modes are "
+                      "computed again", RuntimeWarning, stacklevel=4)
+        return {}
+
+
 class ModeStore:
     """The stored summaries of one set of cycles, one powertrain, one grid and one set of multipliers.
 
@@ -209,16 +233,8 @@ class ModeStore:
         self.evaluated = 0
 
     def _read(self, path: Path) -> dict:
-        try:
-            with open(path, "rb") as fh:
-                data = pickle.load(fh)
-            if not (isinstance(data, dict) and data.get("format") == SUMMARY_FORMAT and isinstance(data.get("modes"), dict)):
-                raise ValueError("not a mode-summary file of this format")
-            return data["modes"]
-        except Exception as exc:  # noqa: BLE001 - any unreadable file is skipped, its modes recomputed
-            warnings.warn(f"mode cache: ignoring unreadable {path} ({type(exc).__name__}: {exc}); its modes are "
-                          "computed again", RuntimeWarning, stacklevel=3)
-            return {}
+        modes = _read_pickle(path, "mode-summary").get("modes")
+        return modes if isinstance(modes, dict) else {}
 
     def load(self, relation_keys: Iterable[str]) -> dict[str, list[ModeSummary]]:
         """The stored summaries (one per cycle) of those of ``relation_keys`` the store has on every cycle.
@@ -324,3 +340,111 @@ def summarise_and_store(modes: Sequence[OperatingMode], relation_keys: Sequence[
         except OSError as exc:  # a full or read-only cache costs a recomputation later, never the run
             warnings.warn(f"mode cache: could not write to {store.root} ({exc})", RuntimeWarning, stacklevel=2)
     return out
+
+
+def _code_digest(modules: Sequence[str]) -> str:
+    """A hash of the source files of ``modules`` (and the sympy version, whose printing makes the relation keys)."""
+    h = hashlib.sha256(f"sympy {sympy.__version__}".encode())
+    for name in modules:
+        spec = importlib.util.find_spec(name)
+        origin = spec.origin if spec is not None else None
+        h.update(name.encode() + (Path(origin).read_bytes() if origin else b"?"))
+    return h.hexdigest()
+
+
+def _key_id(key: tuple) -> str:
+    return hashlib.sha256(repr(key).encode()).hexdigest()[:32]
+
+
+def _valid_rows(rows, modes: Mapping) -> bool:
+    """A stored key's rows: ``(relation key, engine_on, mode_type)`` each, with its mode in the file."""
+    return isinstance(rows, list) and all(
+        isinstance(r, tuple) and len(r) == 3 and isinstance(r[0], str) and isinstance(r[1], bool)
+        and (r[2] is None or isinstance(r[2], int)) and isinstance(modes.get(r[0]), OperatingMode) for r in rows)
+
+
+class KeyStore:
+    """The stored operating modes of column-space keys (the screening's exact-algebra phase), beside the summaries.
+
+    A key's modes depend only on the key, the component inertias and the
+    largest number of free speeds, and on the code that derives them: the
+    context folder (``keys-*`` in the mode cache's folder) hashes all of
+    these, the source of :data:`_KEY_CODE_MODULES` and the sympy version
+    included, so a change of any of them is never served stale modes.
+
+    Parameters
+    ----------
+    root : str or path-like
+        The mode cache's folder (:attr:`ModeStore.root`).
+    inertias : tuple of Fraction
+        Component inertias [kg m^2] of the enumeration.
+    max_dof : int
+
+    Attributes
+    ----------
+    dir : Path
+        The context folder.
+    computed : int
+        Keys this process computed and saved through the store.
+    """
+
+    def __init__(self, root: str | os.PathLike[str], inertias: Sequence, max_dof: int) -> None:
+        ctx = _digest(("hevpg-key-modes", KEY_FORMAT, _code_digest(_KEY_CODE_MODULES), tuple(map(str, inertias)),
+                       int(max_dof)))
+        self.dir = Path(root) / f"keys-{ctx[:24]}"
+        self.computed = 0
+
+    def load(self, keys: Iterable[tuple]) -> dict[tuple, tuple[list, dict[str, OperatingMode]]]:
+        """The stored modes of those of ``keys`` the store has.
+
+        Parameters
+        ----------
+        keys : iterable of tuple
+            Column-space keys.
+
+        Returns
+        -------
+        dict
+            Key -> (its ``(relation key, engine_on, mode_type)`` rows, relation key -> mode).
+        """
+        wanted = {_key_id(k): k for k in keys}
+        out: dict = {}
+        if not self.dir.is_dir():
+            return out
+        for path in sorted(self.dir.glob(f"*{_SUFFIX}")):
+            data = _read_pickle(path, "key")
+            stored = data.get("modes")
+            modes: dict = stored if isinstance(stored, dict) else {}
+            for kid, rec in (data.get("keys") or {}).items():
+                key = wanted.get(kid)
+                if key is None or key in out or not (isinstance(rec, tuple) and len(rec) == 2 and rec[0] == key):
+                    continue
+                if _valid_rows(rec[1], modes):
+                    out[key] = (rec[1], {rk: modes[rk] for rk, _, _ in rec[1]})
+        return out
+
+    def save(self, keys: Sequence[tuple], rows: Sequence[list], modes: Mapping[str, OperatingMode]) -> None:
+        """Store newly computed keys' modes (one file, written atomically; a failed write only warns).
+
+        Parameters
+        ----------
+        keys : sequence of tuple
+        rows : sequence of list
+            Per key, its ``(relation key, engine_on, mode_type)`` rows.
+        modes : mapping
+            Relation key -> mode (without exact matrices), for every relation key in ``rows``.
+        """
+        if not keys:
+            return
+        ids = [_key_id(k) for k in keys]
+        name = hashlib.sha256("".join(sorted(ids)).encode()).hexdigest()[:24] + _SUFFIX
+        data = {"format": KEY_FORMAT, "keys": {kid: (k, list(r)) for kid, k, r in zip(ids, keys, rows)},
+                "modes": {rk: modes[rk] for r in rows for rk, _, _ in r}}
+        try:
+            self.dir.mkdir(parents=True, exist_ok=True)
+            with atomic_write(self.dir / name, "wb") as fh:
+                pickle.dump(data, fh, protocol=pickle.HIGHEST_PROTOCOL)
+        except OSError as exc:  # a full or read-only cache costs a recomputation later, never the run
+            warnings.warn(f"mode cache: could not write to {self.dir} ({exc})", RuntimeWarning, stacklevel=2)
+            return
+        self.computed += len(keys)
