@@ -5,6 +5,7 @@
     python benchmarks/bench_screen.py --pgs 1 --either-mg-on-output --cluster   # on a LocalCluster
     python benchmarks/bench_screen.py --mode-phase            # CPU per distinct mode: old, cold, warm cache
     python benchmarks/bench_screen.py --bound-phase --pgs 2 --links 1 --ratio 2 --clutches 4   # the class bounds
+    python benchmarks/bench_screen.py --build-phase --pgs 3 --links 2 --ratio 2 --clutches 4 --part 3/1600
 
 ``--mode-phase`` times the mode phase alone on the distinct modes of
 ``make_screen_spec(2, layouts=(0, 1, 2, 3, 4))`` (466 modes) on ``--cycle``:
@@ -16,6 +17,12 @@ back); CPU seconds per mode (``time.process_time``) and the ratios.
 times the plain class bounds over each class's modes and over its keys' rows
 (``bound.grouped_table``, what the screening does), checks they are equal,
 and times the transition bound of the first 256 classes by bound.
+
+``--build-phase`` times the space build (of ``--part I/N`` when given) as
+the screening does it and with each state's key without a gear found again
+for every design (the code before commit fe9facf), checks both give the
+same designs, and times the keys' modes derived by the exact algebra and
+read back from the key cache (CPU ms per key).
 """
 
 from __future__ import annotations
@@ -113,6 +120,46 @@ def bound_phase(spec, cycle_name: str) -> dict:
             "load_average": os.getloadavg()}
 
 
+def build_phase(spec, part: str | None) -> dict:
+    """CPU of the space build (with each state's key without a gear found once per layout, and per design as
+    before commit fe9facf) and of the keys' modes (derived, and read back from the key cache)."""
+    from hevpg_modes.design.screening.mode_store import KeyStore
+    from hevpg_modes.design.screening.space import _element_rows, _LayoutStates, space_part
+    from hevpg_modes.gears.state_keys import column_space_key
+
+    if part:
+        index, count = (int(x) for x in part.split("/"))
+        spec, _ = space_part(spec, index, count)
+    memo = _LayoutStates.gear_idle
+
+    def per_design(self, p, useful):  # the gear_idle of before commit fe9facf: every key again for every design
+        return all(column_space_key(tuple(_element_rows(labels, self.spec.enumeration.ratios, self.n, p)[c]
+                                          for c in comps)) == key for labels, comps, key in useful)
+
+    space, t_memo = _cpu(lambda: build_space(spec))
+    _LayoutStates.gear_idle = per_design
+    try:
+        before, t_before = _cpu(lambda: build_space(spec))
+    finally:
+        _LayoutStates.gear_idle = memo
+    same = ([(d.name, d.idle_gears) for c in space.classes for d in c.members]
+            == [(d.name, d.idle_gears) for c in before.classes for d in c.members])
+    e = spec.enumeration
+    keys = space.distinct_keys()
+    inertias = component_inertias(e.final_drive)
+    (rows, modes), t_derive = _cpu(lambda: key_relations(keys, inertias, e.max_dof))
+    with tempfile.TemporaryDirectory() as tmp:
+        KeyStore(tmp, inertias, e.max_dof).save(keys, rows, modes)
+        back, t_read = _cpu(lambda: KeyStore(tmp, inertias, e.max_dof).load(keys))
+    same_keys = len(back) == len(keys) and all(back[k][0] == r for k, r in zip(keys, rows))
+    return {"part": part, "layouts": len(spec.layouts), "designs": space.n_designs, "distinct_keys": len(keys),
+            "build_cpu_s": round(t_memo, 2), "build_cpu_s_before": round(t_before, 2),
+            "build_ratio": round(t_before / max(t_memo, 1e-9), 2), "same_designs": bool(same),
+            "key_ms_derived": round(1e3 * t_derive / len(keys), 3), "key_ms_from_cache": round(1e3 * t_read / len(keys), 3),
+            "key_ratio": round(t_derive / max(t_read, 1e-9), 1), "same_keys": bool(same_keys),
+            "load_average": os.getloadavg()}
+
+
 def main() -> None:
     p = argparse.ArgumentParser()
     p.add_argument("--pgs", type=int, default=2)
@@ -130,6 +177,9 @@ def main() -> None:
                    help="time the class bounds over the modes and over the keys, and the transition bounds")
     p.add_argument("--mode-phase", action="store_true",
                    help="time the mode phase per distinct mode (0.2 path, cold and warm cache)")
+    p.add_argument("--build-phase", action="store_true",
+                   help="time the space build (now and per design as before) and the keys' modes (derived, cached)")
+    p.add_argument("--part", default=None, help="I/N: one part of the space, as hevpg screen --part")
     args = p.parse_args()
     if args.mode_phase:
         print(json.dumps(mode_phase(args.cycle), indent=1))
@@ -138,6 +188,9 @@ def main() -> None:
                             max_clutches=args.clutches, links=args.links, ratio=args.ratio)
     if args.bound_phase:
         print(json.dumps(bound_phase(spec, args.cycle), indent=1))
+        return
+    if args.build_phase:
+        print(json.dumps(build_phase(spec, args.part), indent=1))
         return
     t0 = time.perf_counter()
     if args.project:
