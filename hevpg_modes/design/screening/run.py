@@ -73,9 +73,10 @@ _KEY_CHUNK = KEY_CHUNK
 #: CPU seconds per design of the space build, per column-space key of the exact algebra, per distinct mode and
 #: cycle step of the summaries (0.010 s per mode on the 600 steps of US06: measured 4.4 ms CPU for 2-PG modes,
 #: ``bench_screen.py --mode-phase``, and about 8 ms for the modes of a 3-PG two-link part, RESULTS S16), and wall
-#: seconds per DP and step.
+#: seconds per DP and step.  A 3-PG two-link part's build: 32 us a design, its keys 4.4 ms each (RESULTS S13b,
+#: ``bench_screen.py --build-phase``).
 _BUILD_CPU_S_PER_DESIGN = 40e-6
-_KEY_CPU_S = 2.7e-3
+_KEY_CPU_S = 4.4e-3
 _MODE_CPU_S_PER_STEP = 0.010 / 600
 #: CPU seconds of one DP per step and operating mode of the class (US06, default grid: 0.15-0.55 s for 1-2 PG
 #: designs, 2.9 s for 3-PG designs of 18-21 modes).
