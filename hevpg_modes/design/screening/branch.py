@@ -175,7 +175,7 @@ def _key_modes(keys, inertias, max_dof, runner, label, key_chunk, key_store) -> 
     rel = runner.map(key_relations, [(ch, inertias, max_dof) for ch in chunks], f"keys{label}") if chunks else []
     rows_of = {k: rows for k, (rows, _) in known.items()}
     found: dict = {}
-    for _, (_, ms) in known.items():
+    for _, ms in known.values():
         found.update(ms)
     for ch, (per, ms) in zip(chunks, rel):
         rows_of.update(zip(ch, per))

@@ -47,7 +47,7 @@ if TYPE_CHECKING:  # the types only
     from hevpg_modes.components.params import Powertrain
     from hevpg_modes.cycles.drive_cycle import DriveCycle
     from hevpg_modes.energy.control_grid import ControlGrid
-    from hevpg_modes.energy.operating_modes import OperatingMode, StepDemand
+    from hevpg_modes.energy.operating_modes import StepDemand
 
 __all__ = ["SUMMARY_FORMAT", "KEY_FORMAT", "CACHE_ENV", "ModeStore", "KeyStore", "default_cache_dir", "clear_mode_cache",
            "resolve_mode_cache", "open_mode_store", "summarise_and_store"]
@@ -181,9 +181,9 @@ def _valid(rec, n: int, n_mu: int) -> bool:
     return ok and (ratio is None or (isinstance(ratio, np.ndarray) and ratio.shape == (3,)))
 
 
-def _read_pickle(path: Path, what: str) -> dict:
-    """A cache file's dict (``{}`` with a warning when it cannot be read: what it held is computed again)."""
-    fmt = SUMMARY_FORMAT if what == "mode-summary" else KEY_FORMAT
+def _read_pickle(path: Path, fmt: int, what: str) -> dict:
+    """A cache file's dict of format ``fmt`` (``{}`` with a warning when it cannot be read: what it held is
+    computed again); ``what`` names the kind of file in the warning."""
     try:
         with open(path, "rb") as fh:
             data = pickle.load(fh)
@@ -194,6 +194,18 @@ def _read_pickle(path: Path, what: str) -> dict:
         warnings.warn(f"mode cache: ignoring unreadable {path} ({type(exc).__name__}: {exc}); its modes are "
                       "computed again", RuntimeWarning, stacklevel=4)
         return {}
+
+
+def _file_name(sorted_ids: Iterable[str]) -> str:
+    """A cache file's name: the hash of the ids it holds, in order (the same file only with the same contents)."""
+    return hashlib.sha256("".join(sorted_ids).encode()).hexdigest()[:24] + _SUFFIX
+
+
+def _write_pickle(path: Path, data: dict) -> None:
+    """Write a cache file atomically (its folder made first); an OSError is the caller's to report."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_write(path, "wb") as fh:
+        pickle.dump(data, fh, protocol=pickle.HIGHEST_PROTOCOL)
 
 
 class ModeStore:
@@ -233,7 +245,7 @@ class ModeStore:
         self.evaluated = 0
 
     def _read(self, path: Path) -> dict:
-        modes = _read_pickle(path, "mode-summary").get("modes")
+        modes = _read_pickle(path, SUMMARY_FORMAT, "mode-summary").get("modes")
         return modes if isinstance(modes, dict) else {}
 
     def load(self, relation_keys: Iterable[str]) -> dict[str, list[ModeSummary]]:
@@ -275,12 +287,10 @@ class ModeStore:
         if not summaries:
             return
         ids = sorted((_mode_id(rk), rk) for rk in summaries)
-        name = hashlib.sha256("".join(mid for mid, _ in ids).encode()).hexdigest()[:24] + _SUFFIX
+        name = _file_name(mid for mid, _ in ids)
         for j, d in enumerate(self.dirs):
-            d.mkdir(parents=True, exist_ok=True)
-            data = {"format": SUMMARY_FORMAT, "modes": {mid: _pack(summaries[rk][j]) for mid, rk in ids}}
-            with atomic_write(d / name, "wb") as fh:
-                pickle.dump(data, fh, protocol=pickle.HIGHEST_PROTOCOL)
+            _write_pickle(d / name, {"format": SUMMARY_FORMAT,
+                                     "modes": {mid: _pack(summaries[rk][j]) for mid, rk in ids}})
         self.evaluated += len(summaries)
 
 
@@ -412,7 +422,7 @@ class KeyStore:
         if not self.dir.is_dir():
             return out
         for path in sorted(self.dir.glob(f"*{_SUFFIX}")):
-            data = _read_pickle(path, "key")
+            data = _read_pickle(path, KEY_FORMAT, "key")
             stored = data.get("modes")
             modes: dict = stored if isinstance(stored, dict) else {}
             for kid, rec in (data.get("keys") or {}).items():
@@ -437,13 +447,11 @@ class KeyStore:
         if not keys:
             return
         ids = [_key_id(k) for k in keys]
-        name = hashlib.sha256("".join(sorted(ids)).encode()).hexdigest()[:24] + _SUFFIX
+        name = _file_name(sorted(ids))
         data = {"format": KEY_FORMAT, "keys": {kid: (k, list(r)) for kid, k, r in zip(ids, keys, rows)},
                 "modes": {rk: modes[rk] for r in rows for rk, _, _ in r}}
         try:
-            self.dir.mkdir(parents=True, exist_ok=True)
-            with atomic_write(self.dir / name, "wb") as fh:
-                pickle.dump(data, fh, protocol=pickle.HIGHEST_PROTOCOL)
+            _write_pickle(self.dir / name, data)
         except OSError as exc:  # a full or read-only cache costs a recomputation later, never the run
             warnings.warn(f"mode cache: could not write to {self.dir} ({exc})", RuntimeWarning, stacklevel=2)
             return

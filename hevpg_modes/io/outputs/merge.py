@@ -146,16 +146,17 @@ def finished_parts(folder: str | os.PathLike[str], count: int) -> list[int]:
     list of int
         The finished parts' indices, ascending (empty when ``folder`` holds none).
     """
-    root = Path(folder)
+    return sorted(i for i, sub in _part_dirs(Path(folder), count) if _finished_csv(sub) is not None)
+
+
+def _part_dirs(root: Path, count: int) -> Iterator[tuple[int, Path]]:
+    """(I, folder) of each ``part-I-of-count`` folder in ``root`` (none when ``root`` is not a folder)."""
     if not root.is_dir():
-        return []
-    done = []
+        return
     for sub in sorted(root.iterdir()):
         m = _PART_DIR.match(sub.name)
-        if (m and int(m.group(2)) == count and sub.is_dir() and (sub / "screen.json").is_file()
-                and _part_csv(sub) is not None):
-            done.append(int(m.group(1)))
-    return sorted(done)
+        if m and int(m.group(2)) == count and sub.is_dir():
+            yield int(m.group(1)), sub
 
 
 def finished_part_values(folder: str | os.PathLike[str], index: int, count: int,
@@ -189,17 +190,12 @@ def finished_part_values(folder: str | os.PathLike[str], index: int, count: int,
     skipped : list of str
         One line per finished part not used, and why (another run, or an older screen.json without class ids).
     """
-    root = Path(folder)
     values: dict[str, float] = {}
     used: list[int] = []
     skipped: list[str] = []
-    if not root.is_dir():
-        return values, used, skipped
-    for sub in sorted(root.iterdir()):
-        m = _PART_DIR.match(sub.name)
-        if not m or int(m.group(2)) != count or int(m.group(1)) == index or not (sub / "screen.json").is_file():
+    for j, sub in _part_dirs(Path(folder), count):
+        if j == index or not (sub / "screen.json").is_file():
             continue
-        j = int(m.group(1))
         try:
             summary = _read_summary(sub / "screen.json", j, count)
         except InputFileError as exc:
@@ -252,8 +248,11 @@ def _differences(summary: Mapping[str, Any], other: Mapping[str, Any],
     return out + [(key, mine.get(key), theirs.get(key), True) for key in _PART_KEYS if mine.get(key) != theirs.get(key)]
 
 
-def _part_csv(folder: Path) -> Path | None:
-    """A part's ``screen.csv``, or its gzip-compressed ``screen.csv.gz`` (a 3-PG part's CSV: 410 MB, 53 MB gzipped)."""
+def _finished_csv(folder: Path) -> Path | None:
+    """A finished part's ``screen.csv``, or its gzipped ``screen.csv.gz`` (a 3-PG part's CSV: 410 MB, 53 MB
+    gzipped); None while the part has not written its ``screen.json`` and CSV."""
+    if not (folder / "screen.json").is_file():
+        return None
     for name in PART_CSV_NAMES:
         if (folder / name).is_file():
             return folder / name
@@ -473,8 +472,8 @@ def merge_parts(folder: str | os.PathLike[str], keep: int = KEEP_ROWS,
     """
     root = Path(folder)
     count, found = _part_folders(root)
-    csvs = {i: csv for i, p in found.items() if (csv := _part_csv(p)) is not None}
-    finished = {i: p for i, p in found.items() if (p / "screen.json").is_file() and i in csvs}
+    csvs = {i: csv for i, p in found.items() if (csv := _finished_csv(p)) is not None}
+    finished = {i: found[i] for i in csvs}
     if not finished:
         raise InputFileError(f"{str(root)!r}: no part has finished yet (none has screen.json and screen.csv)")
     summaries = {i: _read_summary(p / "screen.json", i, count) for i, p in finished.items()}
