@@ -28,3 +28,25 @@ def powertrain():
 def _mode_cache_in_tmp(tmp_path_factory):
     """Every test (and every command it runs) keeps the persistent mode cache in a temporary folder, never in ~/.cache."""
     os.environ["HEVPG_CACHE_DIR"] = str(tmp_path_factory.mktemp("hevpg-cache"))
+
+
+@pytest.fixture
+def first_args(monkeypatch):
+    """``watch(owner, name, many=True)``: ``owner.name`` replaced, for the test, by a wrapper that records its first
+    argument (its items with ``many``, else itself) in the returned list, then calls the real function."""
+
+    def watch(owner, name: str, many: bool = True) -> list:
+        calls: list = []
+        real = getattr(owner, name)
+
+        def recording(first, *args, **kwargs):
+            if many:
+                calls.extend(first)
+            else:
+                calls.append(first)
+            return real(first, *args, **kwargs)
+
+        monkeypatch.setattr(owner, name, recording)
+        return calls
+
+    return watch

@@ -242,18 +242,11 @@ def test_mode_summary_equals_the_candidates_the_dp_uses(short_cycle):
                                       np.where(finite, dsoc, -np.inf).max(axis=1)[at_demand])
 
 
-def test_modes_shared_between_keys_are_evaluated_once(monkeypatch, short_cycle):
+def test_modes_shared_between_keys_are_evaluated_once(monkeypatch, first_args, short_cycle):
     import hevpg_modes.design.screening.modes_cache as mc
     import hevpg_modes.design.screening.run as run_mod
 
-    calls = []
-    real = mc.mode_summary
-
-    def counting(mode, *a, **kw):
-        calls.append(mode)
-        return real(mode, *a, **kw)
-
-    monkeypatch.setattr(mc, "mode_summary", counting)
+    calls = first_args(mc, "mode_summary", many=False)
     monkeypatch.setattr(run_mod, "_KEY_CHUNK", 1)  # one key per task: modes shared by keys span tasks
     res = screen(make_screen_spec(2, layouts=(0, 57), max_clutches=2), [short_cycle], top=2, presets=False)
     n_mode_uses = sum(len(key_modes(k, component_inertias(), 3)) for k in res.space.distinct_keys())

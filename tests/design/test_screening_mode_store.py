@@ -38,17 +38,9 @@ def cycle():
 
 
 @pytest.fixture
-def counted(monkeypatch):
+def counted(first_args):
     """Count the modes the worker task computes (the cache's misses)."""
-    calls = []
-    real = ms.summarise_modes
-
-    def counting(modes, *a, **kw):
-        calls.extend(modes)
-        return real(modes, *a, **kw)
-
-    monkeypatch.setattr(ms, "summarise_modes", counting)
-    return calls
+    return first_args(ms, "summarise_modes")
 
 
 def _ranking(res):
@@ -207,19 +199,11 @@ def test_repeated_steps_summarised_once_give_each_step_its_own_values(powertrain
 
 
 @pytest.fixture
-def keys_computed(monkeypatch):
+def keys_computed(first_args):
     """Count the column-space keys whose modes the exact algebra derives (the key cache's misses)."""
     import hevpg_modes.design.screening.branch as branch
 
-    calls = []
-    real = branch.key_relations
-
-    def counting(keys, *a, **kw):
-        calls.extend(keys)
-        return real(keys, *a, **kw)
-
-    monkeypatch.setattr(branch, "key_relations", counting)
-    return calls
+    return first_args(branch, "key_relations")
 
 
 def test_a_second_screen_derives_no_key_and_ranks_the_same(tmp_path, cycle, keys_computed):
